@@ -76,7 +76,10 @@ def main() -> None:
               "The issue's target is under 15 minutes on 2 cores: "
               + ("met." if table_s / 2 < 900 else "not met; the per-step cost is Python and "
                  "torch-dispatch overhead on tensors of a few elements (100 sequential steps per "
-                 "iteration), which batching over runs amortises but cannot remove."), ""]
+                 "iteration), which batching over runs amortises but cannot remove.")
+              + " The CasADi engine (`toolbox/vgl/engine_casadi.py`, same numbers) removes "
+              "that overhead: `reports/vgl_engine_speed.md`, `reports/vgl_paper7_rho0.001.md`.",
+              ""]
     out = ROOT / "reports" / "vgl_speed.md"
     out.write_text("\n".join(lines) + "\n")
     print(out)

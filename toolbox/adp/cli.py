@@ -39,7 +39,7 @@ OPTION_FLAGS = {"lam": "--lambda", "gamma": "--gamma", "lr_critic": "--lr-critic
                 "success_steps": "--success-steps", "max_trials": "--max-trials",
                 "episodes": "--episodes", "layout": "--layout", "planning_steps": "--planning-steps",
                 "net": "--net", "no_theta": "--no-theta", "rho": "--rho",
-                "iterations": "--iterations", "save": "--save"}
+                "iterations": "--iterations", "save": "--save", "engine": "--engine"}
 
 #: The options the HDP family (this module) reads.
 HDP_OPTIONS = ("lam", "gamma", "lr_critic", "lr_actor", "runs", "noise", "success_steps",
@@ -124,6 +124,9 @@ def register(subparsers: Any) -> None:
                        help="value-gradient family: friction/disturbance level")
     train.add_argument("--iterations", type=int, default=None,
                        help="value-gradient family: training iterations")
+    train.add_argument("--engine", choices=("torch", "casadi"), default=None,
+                       help="value-gradient family: torch (default) or casadi (the same "
+                       "algorithm as one CasADi function per iteration, much faster)")
     train.add_argument("--json", action="store_true", help="print one JSON object")
     train.add_argument("--save", metavar="DIR", default=None, help="save the trained agents")
     train.set_defaults(func=_train)

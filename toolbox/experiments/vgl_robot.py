@@ -22,7 +22,10 @@ Examples
 
 from __future__ import annotations
 
+import argparse
+import json
 import os
+import platform
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,7 +40,7 @@ import torch
 from matplotlib.figure import Figure
 
 from toolbox.models import diffdrive
-from toolbox.vgl import make_agent, tasks
+from toolbox.vgl import engine_casadi, make_agent, tasks
 from toolbox.vgl import references as refs
 from toolbox.vgl.common import TrainResult, train
 
@@ -81,10 +84,11 @@ def budget(fast: bool | None = None) -> Budget:
 
 
 def fit(algo: str, *, runs: int, iterations: int, plant: str = "diffdrive", rho: float = 0.001,
-        seed: int = 0, **options: Any) -> tuple[Any, TrainResult]:
+        seed: int = 0, engine: str = "torch", **options: Any) -> tuple[Any, TrainResult]:
     """Train ``algo`` on ``plant`` (all runs batched); return the agent and its result.
 
     ``spread`` among ``options`` goes to the robot task (exploring starts with ``batch > 1``).
+    ``engine="casadi"`` trains with :mod:`toolbox.vgl.engine_casadi` (same numbers, faster).
 
     Examples
     --------
@@ -96,6 +100,10 @@ def fit(algo: str, *, runs: int, iterations: int, plant: str = "diffdrive", rho:
     if "spread" in options:
         task.spread = options.pop("spread")
     agent = make_agent(algo, task, runs=runs, seed=seed, **options)
+    if engine == "casadi":
+        return agent, engine_casadi.train(agent, iterations, seed=seed, show=False)
+    if engine != "torch":
+        raise ValueError(f"engine={engine!r} is not known; allowed: torch, casadi")
     return agent, train(agent, iterations, seed=seed)
 
 
@@ -315,9 +323,11 @@ def figure_gradients(results: dict[str, TrainResult]) -> Figure:
 
 
 # --- experiment 2: paper VII's table -------------------------------------------------------------
-def paper7_table(b: Budget | None = None, seed: int = 0) -> list[dict[str, Any]]:
+def paper7_table(b: Budget | None = None, seed: int = 0,
+                 engine: str = "torch") -> list[dict[str, Any]]:
     """RNF/TSRNF x VGL(0.9)/SNVGL(0.9) x theta on/off x rho: MSE over all iterations and at the
-    last one (mean over the runs), divergences, seconds.
+    last one (mean over the runs), divergences, seconds (the reduced budget of the report; the
+    full protocol for one rho is :func:`paper7_full`).
 
     Examples
     --------
@@ -332,13 +342,160 @@ def paper7_table(b: Budget | None = None, seed: int = 0) -> list[dict[str, Any]]
             for algo in ("vgl", "snvgl"):
                 for theta in (True, False):
                     _, res = fit(algo, runs=b.table_runs, iterations=b.table_iterations, rho=rho,
-                                 seed=seed, net=net, lam=0.9, net_options={"theta": theta})
+                                 seed=seed, net=net, lam=0.9, net_options={"theta": theta},
+                                 engine=engine)
                     s = res.summary()
                     rows.append({"rho": rho, "net": net, "algo": algo, "theta": theta,
                                  "mse_all_iter": s["mse_all_iter"],
                                  "mse_final_iter": s["mse_final_iter"],
                                  "diverged": s["diverged"], "wall_s": s["wall_s"]})
     return rows
+
+
+#: paper VII's configurations (network, algorithm, theta), the costliest first (so that two
+#: workers taking them in order finish close together)
+PAPER7_CONFIGS = (("tsrnf", "vgl", True), ("tsrnf", "vgl", False), ("tsrnf", "snvgl", True),
+                  ("rnf", "vgl", True), ("tsrnf", "snvgl", False), ("rnf", "vgl", False),
+                  ("rnf", "snvgl", True), ("rnf", "snvgl", False))
+#: every how many iterations :func:`paper7_cell` keeps a point of each run's curve
+CURVE_EVERY = 20
+
+
+def paper7_cell(net: str, algo: str, theta: bool, *, rho: float = 0.001, runs: int = 5,
+                iterations: int = 12000, seed: int = 0, engine: str = "casadi",
+                lam: float = 0.9) -> dict[str, Any]:
+    """One configuration of paper VII's table: ``runs`` runs of ``algo`` (lambda 0.9) with the
+    ``net`` networks (``theta`` on or off), ``iterations`` iterations of 100 steps.
+
+    Returns
+    -------
+    dict: the table's fields (``mse_all_iter``, ``mse_final_iter``, ``diverged``, ``wall_s``:
+    training seconds), ``build_s`` (building the CasADi function), per-run values, and each run's
+    MSE curve every :data:`CURVE_EVERY` iterations (``curves``; ``None`` for ``NaN``).
+
+    Examples
+    --------
+    >>> cell = paper7_cell("rnf", "snvgl", False, runs=2, iterations=3, engine="torch")
+    >>> cell["net"], len(cell["curves"]), cell["diverged"]
+    ('rnf', 2, 0)
+    """
+    torch.set_num_threads(1)
+    task = tasks.make("diffdrive", rho=rho)
+    agent = make_agent(algo, task, runs=runs, seed=seed, net=net, lam=lam,
+                       net_options={"theta": theta})
+    start = time.perf_counter()
+    if engine == "casadi":
+        eng = engine_casadi.CasadiEngine(agent)
+        build_s = time.perf_counter() - start
+        res = engine_casadi.train(agent, iterations, seed=seed, show=False, engine=eng)
+    elif engine == "torch":
+        build_s = 0.0
+        res = train(agent, iterations, seed=seed, show=False)
+    else:
+        raise ValueError(f"engine={engine!r} is not known; allowed: torch, casadi")
+    s = res.summary()
+    step = CURVE_EVERY if iterations >= 10 * CURVE_EVERY else 1
+    curves = [[None if not np.isfinite(v) else float(v) for v in row[step - 1::step]]
+              for row in res.mse]
+    return {"rho": rho, "net": net, "algo": algo, "theta": theta, "lambda": lam,
+            "engine": engine, "runs": runs, "iterations": iterations, "seed": seed,
+            "mse_all_iter": s["mse_all_iter"], "mse_final_iter": s["mse_final_iter"],
+            "mse_all_iter_per_run": s["mse_all_iter_per_run"],
+            "mse_final_iter_per_run": s["mse_final_iter_per_run"],
+            "diverged": s["diverged"], "diverged_at": s["diverged_at"],
+            "wall_s": float(res.wall_s), "build_s": float(build_s),
+            "curve_every": step, "curves": curves}
+
+
+def paper7_full(rho: float = 0.001, *, runs: int = 5, iterations: int = 12000, seed: int = 0,
+                engine: str = "casadi", jobs: int = 2) -> dict[str, Any]:
+    """Paper VII's table for one ``rho`` at the seed's budget: the eight configurations of
+    :data:`PAPER7_CONFIGS`, split over ``jobs`` processes (:mod:`joblib`, one configuration per
+    task, costliest first).
+
+    Returns
+    -------
+    dict: ``rows`` (:func:`paper7_cell` per configuration, in the table's order), ``wall_s``
+    (the whole table, worker start-up included), ``jobs``, ``engine``, the budget.
+
+    Examples
+    --------
+    >>> out = paper7_full(runs=1, iterations=2, jobs=1, engine="torch")
+    >>> len(out["rows"]), out["rows"][0]["net"]
+    (8, 'rnf')
+    """
+    from joblib import Parallel, delayed
+
+    start = time.perf_counter()
+    cells = Parallel(n_jobs=jobs, batch_size=1)(
+        delayed(paper7_cell)(net, algo, theta, rho=rho, runs=runs, iterations=iterations,
+                             seed=seed, engine=engine) for net, algo, theta in PAPER7_CONFIGS)
+    wall = time.perf_counter() - start
+    order = {(net, algo, theta): k for k, (net, algo, theta) in enumerate(
+        (n, a, t) for n in ("rnf", "tsrnf") for a in ("vgl", "snvgl") for t in (True, False))}
+    rows = sorted(cells, key=lambda r: order[(r["net"], r["algo"], r["theta"])])
+    return {"rho": rho, "runs": runs, "iterations": iterations, "seed": seed, "engine": engine,
+            "jobs": jobs, "wall_s": wall, "rows": rows}
+
+
+def write_paper7(out: dict[str, Any], folder: Path | None = None,
+                 note: str = "") -> tuple[Path, Path]:
+    """Write :func:`paper7_full`'s result as ``reports/vgl_paper7_rho{rho}.md`` (the columns of
+    ``reports/vgl_robot.md`` section 2) and ``reports/data/vgl_paper7_rho{rho}.json``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> out = paper7_full(runs=1, iterations=2, jobs=1, engine="torch")
+    >>> md, data = write_paper7(out, Path(tempfile.mkdtemp()))
+    >>> md.name, data.name
+    ('vgl_paper7_rho0.001.md', 'vgl_paper7_rho0.001.json')
+    """
+    folder = folder or ROOT / "reports"
+    (folder / "data").mkdir(parents=True, exist_ok=True)
+    name = f"vgl_paper7_rho{out['rho']:g}"
+    data = folder / "data" / f"{name}.json"
+    data.write_text(json.dumps(out, indent=1))
+    rows = out["rows"]
+    train_s = sum(r["wall_s"] for r in rows)
+    build_s = sum(r["build_s"] for r in rows)
+    cmd = (f"python -m toolbox.experiments.vgl_robot --paper7 --engine {out['engine']} "
+           f"--iterations {out['iterations']} --runs {out['runs']} --rho {out['rho']:g} "
+           f"--jobs {out['jobs']}")
+    lines = [
+        f"# Paper VII's table at the seed's budget, rho = {out['rho']:g}", "",
+        (f"`{cmd}` ({out['engine']} engine, {out['jobs']} worker processes, one thread each, "
+         f"{platform.processor() or platform.machine()}, {os.cpu_count()} logical cores). "
+         f"Wall time of the whole table: **{out['wall_s']:.0f} s "
+         f"({out['wall_s'] / 60:.1f} min)**, worker start-up and function building included; "
+         f"the configurations' own times add up to {train_s:.0f} s of training and "
+         f"{build_s:.0f} s of building the CasADi functions." + (f" {note}" if note else "")), "",
+        (f"{out['runs']} runs per configuration, {out['iterations']} iterations of 100 steps "
+         "(1 s) each, seed 0 (weights, initial states and disturbances as the torch engine "
+         "draws them); lambda = 0.9, gamma = 0.99, learning rates 0.05, fuzzy networks with 3 "
+         "Gaussian sets per input (9 rules); the task and columns are those of "
+         "`reports/vgl_robot.md` section 2 (MSE of the velocity errors of each iteration's "
+         "trajectory; 'all iterations': mean over the iterations, then over the runs that did "
+         "not diverge; 'last iteration': the final trajectory's; s: training seconds of the "
+         "configuration)."), "",
+        ("| rho | net | algorithm | theta | MSE all iterations | MSE last iteration | diverged |"
+         " s |"), "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(f"| {r['rho']:g} | {r['net'].upper()} | {r['algo'].upper()}(0.9) | "
+                     f"{'with' if r['theta'] else 'without'} | {_f(r['mse_all_iter'])} | "
+                     f"{_f(r['mse_final_iter'])} | {r['diverged']} | {r['wall_s']:.0f} |")
+    lines += ["", *_table_statements(rows), "",
+              ("Per run (MSE all iterations / last iteration): " + "; ".join(
+                  f"{r['net'].upper()} {r['algo'].upper()} {'with' if r['theta'] else 'without'}"
+                  " theta: " + ", ".join(f"{_f(a)}/{_f(b)}" for a, b in zip(
+                      r["mse_all_iter_per_run"], r["mse_final_iter_per_run"], strict=True))
+                  for r in rows) + "."), "",
+              (f"Data (per-run summaries and curves every {rows[0]['curve_every']} "
+               f"iterations): `reports/data/{name}.json`."), ""]
+    md = folder / f"{name}.md"
+    md.write_text("\n".join(lines) + "\n")
+    return md, data
 
 
 # --- experiment 3: paper VI's nonlinear case -----------------------------------------------------
@@ -385,6 +542,19 @@ def mjcf_experiment(b: Budget | None = None, rho: float = 0.001,
                              rho=rho, seed=seed, lam=0.9)[1]
         ref[label] = references(rho, b.mjcf_runs, seed=seed, plant=plant)
     return {"results": results, "references": ref}
+
+
+#: section 5's note on the budget: which engine reaches the seed's 12000 iterations
+SPEED_NOTE = (
+    "With the torch engine the seed's 12000 iterations per configuration are out of reach on "
+    "these shared cores (`reports/vgl_speed.md`, `python benchmarks/vgl_speed.py`: iterations "
+    "per second, batched against looped). The CasADi engine (`toolbox.vgl.engine_casadi`: the "
+    "same algorithm and, to 1e-9, the same numbers, `tests/test_vgl_engine.py`; speed in "
+    "`reports/vgl_engine_speed.md`) runs paper VII's full table for one rho in minutes: "
+    "`python -m toolbox.experiments.vgl_robot --paper7 --engine casadi --iterations 12000 "
+    "--runs 5 --rho 0.001 --jobs 2` writes `reports/vgl_paper7_rho0.001.md`; `toolbox train "
+    "diffdrive --algo vgl --net tsrnf --iterations 12000 --engine casadi` runs one "
+    "configuration.")
 
 
 # --- the report -----------------------------------------------------------------------------------
@@ -577,25 +747,44 @@ def write_report(path: Path | None = None, b: Budget | None = None) -> Path:
         *_learning_table(mj["results"], 1.1 * mj["references"]["analytic twin"]["lqr"]["mse"]),
         "", "![mjcf](figures/vgl_mjcf.png)", "",
         "## 5. Budget and speed", "",
-        (f"Experiment 1 took {t1:.0f} s. The seed's 12000 iterations per configuration are out of "
-        "reach on these shared cores: see `reports/vgl_speed.md` (`python "
-        "benchmarks/vgl_speed.py`) for iterations per second, batched against looped; "
-        "`toolbox train diffdrive --algo vgl --net tsrnf --iterations 12000` runs the full "
-        "budget for one configuration."), "",
+        (f"Experiment 1 took {t1:.0f} s. {SPEED_NOTE}"), "",
     ]
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
-def main() -> None:
-    """Write the report and print where it is.
+def main(argv: list[str] | None = None) -> None:
+    """Write the report and print where it is; with ``--paper7``, run paper VII's full table for
+    one ``--rho`` instead (:func:`paper7_full`) and write ``reports/vgl_paper7_rho*.md``.
 
     Examples
     --------
     >>> callable(main)
     True
     """
-    print(write_report())
+    parser = argparse.ArgumentParser(prog="python -m toolbox.experiments.vgl_robot")
+    parser.add_argument("--paper7", action="store_true",
+                        help="paper VII's table at the full budget for one rho")
+    parser.add_argument("--engine", choices=("torch", "casadi"), default="casadi")
+    parser.add_argument("--iterations", type=int, default=12000)
+    parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--rho", type=float, default=0.001)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--note", default="", help="a sentence added to the report's timing")
+    args = parser.parse_args(argv)
+    if not args.paper7:
+        print(write_report())
+        return
+    tasks.check_rho(args.rho)
+    for flag, value in (("--iterations", args.iterations), ("--runs", args.runs),
+                        ("--jobs", args.jobs)):
+        if value < 1:
+            parser.error(f"{flag}={value} is not allowed; allowed: an integer >= 1")
+    out = paper7_full(args.rho, runs=args.runs, iterations=args.iterations, seed=args.seed,
+                      engine=args.engine, jobs=args.jobs)
+    md, data = write_paper7(out, note=args.note)
+    print(f"{md} ({out['wall_s']:.0f} s); data: {data}")
 
 
 if __name__ == "__main__":

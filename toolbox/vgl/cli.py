@@ -1,6 +1,10 @@
 """``toolbox train PLANT --algo {dhp,vgl,nsvgl,snvgl,torque}`` and ``toolbox evaluate DIR`` for the
 value-gradient family (called from :mod:`toolbox.adp.cli`, which parses the options).
 
+``--engine casadi`` trains with :mod:`toolbox.vgl.engine_casadi` (the same algorithm, one CasADi
+function per iteration) instead of torch; the saved weights are the same kind either way, so
+``toolbox evaluate`` replays a casadi-trained agent with the torch agent.
+
 Examples
 --------
 >>> import argparse
@@ -26,7 +30,9 @@ from toolbox.vgl.tasks import check_rho
 
 #: the ``train`` options this family reads
 VGL_OPTIONS = ("lam", "gamma", "lr_critic", "lr_actor", "runs", "net", "no_theta", "rho",
-               "iterations", "save")
+               "iterations", "save", "engine")
+#: the engines ``--engine`` chooses between (:mod:`toolbox.vgl.engine_casadi` for ``casadi``)
+ENGINES = ("torch", "casadi")
 #: defaults: five runs (paper VII's tables), the seed's 12000 iterations of 100 steps
 DEFAULT_RUNS = 5
 DEFAULT_ITERATIONS = 12000
@@ -47,6 +53,11 @@ def settings(args: argparse.Namespace) -> dict[str, Any]:
     Traceback (most recent call last):
     ...
     ValueError: --lambda does not apply to --algo dhp (DHP is VGL(0)); allowed with: vgl, ...
+    >>> ns.algo, ns.lam, ns.engine = "nsvgl", None, "casadi"
+    >>> settings(ns)
+    Traceback (most recent call last):
+    ...
+    ValueError: --engine casadi: --algo nsvgl is not supported by the casadi engine; allowed: ...
     """
     refuse_options(args, VGL_OPTIONS, "the value-gradient family")
     if args.algo not in ALGORITHMS:
@@ -93,8 +104,17 @@ def settings(args: argparse.Namespace) -> dict[str, Any]:
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"{flag}={value!r} is not allowed; allowed: an integer >= 1")
     make_config(args.algo, **config)
+    engine = getattr(args, "engine", None) or "torch"
+    if engine not in ENGINES:
+        raise ValueError(f"--engine {engine!r} is not known; allowed: {', '.join(ENGINES)}")
+    if engine == "casadi":
+        from toolbox.vgl.engine_casadi import unsupported
+
+        reason = unsupported(args.algo, args.plant, config["net"])
+        if reason is not None:
+            raise ValueError(f"--engine casadi: {reason} (or use --engine torch)")
     return {"plant": args.plant, "rho": rho, "config": make_config(args.algo, **config).__dict__,
-            "runs": runs, "iterations": iterations}
+            "runs": runs, "iterations": iterations, "engine": engine}
 
 
 def train_command(args: argparse.Namespace) -> int:
@@ -113,8 +133,14 @@ def train_command(args: argparse.Namespace) -> int:
     task = tasks.make(s["plant"], **({} if s["rho"] is None else {"rho": s["rho"]}))
     config = make_config(args.algo, **s["config"])
     agent = make_agent(args.algo, task, runs=s["runs"], seed=args.seed, config=config)
-    summary = train(agent, s["iterations"], seed=args.seed).summary()
-    report = {"plant": s["plant"], "algo": args.algo, "net": config.net,
+    if s["engine"] == "casadi":
+        from toolbox.vgl import engine_casadi
+
+        result = engine_casadi.train(agent, s["iterations"], seed=args.seed)
+    else:
+        result = train(agent, s["iterations"], seed=args.seed)
+    summary = result.summary()
+    report = {"plant": s["plant"], "algo": args.algo, "net": config.net, "engine": s["engine"],
               "theta": config.net_options.get("theta", True) if config.net in _RECURRENT else None,
               "lambda": getattr(config, "lam", 0.0), "gamma": config.gamma, "rho": s["rho"],
               "seed": args.seed, **summary}
@@ -126,7 +152,8 @@ def train_command(args: argparse.Namespace) -> int:
 
         emit_json(report)
         return 0
-    print(f"{args.algo} ({config.net}) on {s['plant']}: MSE all iterations "
+    engine_note = " [casadi]" if s["engine"] == "casadi" else ""
+    print(f"{args.algo} ({config.net}){engine_note} on {s['plant']}: MSE all iterations "
           f"{_fmt(summary['mse_all_iter'])}, last iteration {_fmt(summary['mse_final_iter'])}, "
           f"{summary['runs']} runs, diverged {summary['diverged']}, {summary['wall_s']:.1f} s")
     return 0
