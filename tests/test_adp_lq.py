@@ -21,7 +21,14 @@ from toolbox.experiments.adp_lq import lq_check
 #   adhdp       0.050 / 0.107, 0.47
 #   nshdp       0.048 / 0.082, 0.39
 #   hdp-lambda  0.206 / 0.137, 0.50
-BOUNDS = {"adhdp": (0.15, 0.2, 0.7), "nshdp": (0.15, 0.2, 0.7), "hdp-lambda": (0.35, 0.25, 0.7)}
+#   hdp         0.067 / 0.070, 0.11   (critic with affine terms; constant error 0.044)
+#   grhdp       0.063 / 0.066, 0.21   (He et al.'s s(t); GoalCritic J = q(x, u) + h s)
+# GrHDP is not robust on this plant: with seed 1 one of the 2 runs diverges, with seed 2 (and
+# lr_goal 0.003) it converges (0.097 / 0.099, 0.14) but seed 1 diverges again. Goal and critic
+# weights grow together (the reinforcement reaches J only through the product h G) until the actor
+# explodes. The seed-0 case is the standard seed of this file, not a chosen one.
+BOUNDS = {"adhdp": (0.15, 0.2, 0.7), "nshdp": (0.15, 0.2, 0.7), "hdp-lambda": (0.35, 0.25, 0.7),
+          "hdp": (0.15, 0.15, 0.3), "grhdp": (0.15, 0.15, 0.5)}
 
 
 @pytest.mark.parametrize("algo", sorted(BOUNDS))
@@ -37,3 +44,8 @@ def test_critic_reaches_the_riccati_value_and_the_gain_moves_toward_lqr(algo):
     assert np.all(out["K"] > 0)  # the sign of every gain entry is the LQR sign
     # the learned gain is a stabilising policy whose exact value is above the optimum
     assert np.all(np.linalg.eigvalsh(out["P_own"] - out["P_lqr"]) > -1e-9)
+    if algo == "hdp":
+        # HDP's V(x) evaluates the behaviour policy, exploration N(0, 0.5^2) included: its
+        # constant is s^2 (tr R + gamma tr B'P_K B) / (1 - gamma) (about 7.8 here)
+        assert out["c_own"].min() > 7.0
+        assert out["constant_error"] < 0.15

@@ -11,15 +11,26 @@ optimization based on adaptive dynamic programming", Neurocomputing 78, 3-13. Th
 
 The goal network learns from the true reinforcement, ``e_f = alpha J(t) - [J(t-1) - r(t)]``,
 through the critic's ``s`` input. As in :mod:`toolbox.adp.adhdp` we take both gradients
-through the ``t-1`` side (semi-gradient; defined at a failure, where ``J(t) = 0``); He et al.
-take the goal gradient through ``J(t)``. At a failure the internal reinforcement of the critic
-target is the true one (``s(t) := r(t)``, our choice: it grounds the critic where ``J(t) = 0``).
-Cycles and learning-rate schedule: Si & Wang's.
+through the ``t-1`` side by default (semi-gradient; defined at a failure, where ``J(t) = 0``);
+He et al. take the goal gradient through ``J(t)`` (``goal_side="next"``). At a failure the
+internal reinforcement of the critic target is the true one (``s(t) := r(t)``, our choice: it
+grounds the critic where ``J(t) = 0``). Cycles and learning-rate schedule: Si & Wang's.
+
+Which ``s`` stands in for ``r(t)`` in the critic target: He et al.'s ``s(t) = G(x(t), u(t))``
+(``internal_reward="next"``, the default), or ``s(t-1) = G(x(t-1), u(t-1))``
+(``internal_reward="prev"``, an option). ``r(t)`` is the reinforcement of the transition
+``x(t-1) -> x(t)``: on the cart-pole a function of ``x(t)`` (failure), on a quadratic cost
+``-(x'Qx + u'Ru)`` of ``(x(t-1), u(t-1))``, which ``G(x(t-1), u(t-1))`` can represent exactly.
+
+The linear-quadratic check (``approximator="lq"``, ``toolbox/experiments/adp_lq.py``): the goal
+network is a quadratic form with affine terms in ``(x, u)``, the critic ``J = [x, u]' H [x, u] +
+h s`` (:class:`GoalCritic`: quadratic in ``(x, u)``, linear in ``s``), the actor linear.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 
@@ -46,12 +57,77 @@ class GrHDPConfig(OnlineTraining):
     ----------
     goal_cycles, goal_tol : internal cycles of the goal network and their stopping tolerance.
     lr_goal : goal-network learning rate (it follows the critic's schedule shape).
+    internal_reward : ``"next"`` (He et al.: ``s(t) = G(x(t), u(t))`` replaces ``r(t)`` in the
+        critic target) or ``"prev"`` (``s(t-1) = G(x(t-1), u(t-1))``).
+    goal_side : the goal gradient through ``J(t-1)`` (``"prev"``, semi-gradient, defined at a
+        failure) or through ``alpha J(t)`` (``"next"``, He et al.; zero at a failure).
+    restart_schedule : the learning rates restart from their initial values at every trial
+        (our reading of Si & Wang); ``False``: they decay once, over the whole run.
     """
 
     alpha: float = 0.95
     lr_goal: float = 0.3
     goal_cycles: int = 50
     goal_tol: float = 0.05
+    internal_reward: str = "next"
+    goal_side: str = "prev"
+    restart_schedule: bool = True
+
+
+class GoalCritic:
+    """The linear-quadratic GrHDP critic ``J(x, u, s) = [x, u]' H [x, u] + h s``, ``R`` runs.
+
+    Quadratic in the state and action, linear in the internal reinforcement ``s``: the family
+    that holds the exact answer (``s = r``, ``J = s + gamma Q'`` on the departing side, or the
+    equivalent split on the arriving side). A full quadratic form in ``(x, u, s)`` has no term
+    linear in ``s`` (``dJ/ds`` is then proportional to the state, zero where the critic starts),
+    and its ``s^2`` and ``s x`` terms make ``dJ/ds`` grow with ``s``.
+
+    Examples
+    --------
+    >>> net = GoalCritic(1, 2)
+    >>> p = {"W": torch.tensor([[1.0, 0.0, 2.0, 3.0]], dtype=DTYPE)}
+    >>> net.forward(p, torch.tensor([[[1.0, 1.0, 0.5]]], dtype=DTYPE))[0].item()  # 1 + 2 + 1.5
+    4.5
+    """
+
+    def __init__(self, runs: int, n_xu: int, *, generator: torch.Generator | None = None,
+                 dtype: torch.dtype = DTYPE):
+        self.runs, self.n_in = runs, n_xu + 1
+        self.quadratic = Quadratic(runs, n_xu, generator=generator, dtype=dtype)
+        self.dtype = dtype
+
+    def init_params(self) -> dict[str, torch.Tensor]:
+        """Zero weights ``{"W": (R, n_xu (n_xu + 1) / 2 + 1)}`` (the last one is ``h``)."""
+        q = self.quadratic.init_params()["W"]
+        return {"W": torch.cat([q, torch.zeros(self.runs, 1, dtype=self.dtype)], 1)}
+
+    def forward(self, params: dict[str, torch.Tensor], x: torch.Tensor) -> tuple[torch.Tensor, Any]:
+        """Outputs ``(R, B, 1)`` for inputs ``(R, B, n_xu + 1)`` (``s`` last), and the cache."""
+        w = params["W"]
+        y, cache = self.quadratic.forward({"W": w[:, :-1]}, x[..., :-1])
+        return y + w[:, None, -1:] * x[..., -1:], (cache, x[..., -1:])
+
+    def backward(self, params: dict[str, torch.Tensor], cache: Any, grad_y: torch.Tensor,
+                 need_params: bool = True) -> tuple[dict[str, torch.Tensor] | None, torch.Tensor]:
+        """Gradients of ``sum(grad_y * y)``: weights and input (as :class:`Quadratic`).
+
+        Examples
+        --------
+        >>> net = GoalCritic(1, 1)
+        >>> p = {"W": torch.tensor([[2.0, 3.0]], dtype=DTYPE)}
+        >>> y, c = net.forward(p, torch.tensor([[[1.0, 4.0]]], dtype=DTYPE))
+        >>> g, gx = net.backward(p, c, torch.ones_like(y))
+        >>> g["W"].tolist(), gx.tolist()  # d/dW = (x^2, s), d/d(x, s) = (2 W0 x, h)
+        ([[1.0, 4.0]], [[[4.0, 3.0]]])
+        """
+        qcache, s = cache
+        w = params["W"]
+        grads, gx = self.quadratic.backward({"W": w[:, :-1]}, qcache, grad_y, need_params)
+        gx = torch.cat([gx, grad_y * w[:, None, -1:]], -1)
+        if need_params:
+            grads = {"W": torch.cat([grads["W"], (grad_y * s).sum(1)], 1)}
+        return grads, gx
 
 
 class GrHDP(Agent):
@@ -76,6 +152,10 @@ class GrHDP(Agent):
 
     def __init__(self, config: GrHDPConfig, obs_dim: int, act_dim: int, runs: int, seed: int):
         check_config(config)
+        for name in ("internal_reward", "goal_side"):
+            if getattr(config, name) not in ("next", "prev"):
+                raise ValueError(f"{name}={getattr(config, name)!r} is not known; "
+                                 "allowed: next, prev")
         self.config, self.obs_dim, self.act_dim, self.runs = config, obs_dim, act_dim, runs
         gen = torch.Generator().manual_seed(seed)
         c = config
@@ -86,8 +166,9 @@ class GrHDP(Agent):
                 else Quadratic(runs, n_xu, linear=True, init=0.1, generator=gen, dtype=DTYPE))
         self.nets = {
             "goal": goal,
-            "critic": make_critic(c.approximator, runs, n_xu + 1, c.hidden, c.shortcut, c.init,
-                                  gen, c.slope, c.bias),
+            "critic": (make_critic(c.approximator, runs, n_xu + 1, c.hidden, c.shortcut, c.init,
+                                   gen, c.slope, c.bias) if c.approximator == "mlp"
+                       else GoalCritic(runs, n_xu, generator=gen)),
             "actor": make_actor(c.approximator, runs, obs_dim, act_dim, c.hidden, c.shortcut,
                                 c.init, gen, c.slope, c.bias),
         }
@@ -131,13 +212,17 @@ class GrHDP(Agent):
             if not bool(need.any()):
                 break
             grad_j = torch.zeros_like(j)
-            grad_j[:, 0, 0] = -e
+            if c.goal_side == "prev":
+                grad_j[:, 0, 0] = -e
+            else:
+                grad_j[:, 1, 0] = c.alpha * live * e
             _, gx = critic.backward(pc, cache_c, grad_j, need_params=False)
             grads, _ = goal.backward(pg, cache_g, gx[..., -1:])
             step_(pg, grads, lr["goal"] * need)
 
         s = goal.forward(pg, pair)[0]
-        s_next = s[:, 1, 0] * live + r * (1 - live)
+        side = 1 if c.internal_reward == "next" else 0
+        s_next = s[:, side, 0] * live + r * (1 - live)
         for _ in range(c.critic_cycles):
             j, cache_c = critic.forward(pc, torch.cat([pair, s], -1))
             e = c.alpha * live * j[:, 1, 0] - (j[:, 0, 0] - s_next)
@@ -164,4 +249,5 @@ class GrHDP(Agent):
             grad_u = gx[..., self.obs_dim:-1] + gs[..., self.obs_dim:]
             grads, _ = actor.backward(pa, cache_a, grad_u)
             step_(pa, grads, lr["actor"])
-        self.steps = torch.where(reset, 0, self.steps + 1)
+        restart = reset if c.restart_schedule else torch.zeros_like(reset)
+        self.steps = torch.where(restart, 0, self.steps + 1)

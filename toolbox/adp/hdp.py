@@ -30,7 +30,7 @@ from toolbox.adp.common import (
     step_,
     td_cycles,
 )
-from toolbox.nets import BatchedMLP
+from toolbox.nets import BatchedMLP, Quadratic
 
 
 @dataclass(frozen=True)
@@ -46,6 +46,12 @@ class HDPConfig:
     critic_cycles, actor_cycles, model_cycles : internal cycles per step.
     critic_tol : the critic's cycles stop below this ``e^2 / 2``.
     approximator : ``"mlp"``, or ``"lq"`` (quadratic critic, linear actor and model).
+    bias : constant inputs of the networks (``"mlp"``), or the affine terms of the quadratic
+        critic (``"lq"``: ``V(x) = [x, 1]' S [x, 1]``). The critic learns the value of the
+        behaviour policy, exploration included: for ``u = -K x + w``, ``w ~ N(0, s^2 I)``, that is
+        ``-(x' P_K x + c)`` with the constant ``c = s^2 (tr R + gamma tr B'P_K B) / (1 - gamma)``,
+        which a bias-free (even, purely quadratic) critic cannot represent: it inflates ``P``
+        instead (by about 60 % in the LQ check, and the gain with it).
     """
 
     gamma: float = 0.95
@@ -60,6 +66,7 @@ class HDPConfig:
     model_cycles: int = 5
     critic_tol: float = 0.0
     approximator: str = "mlp"
+    bias: bool = True
 
 
 class HDP(Agent):
@@ -92,10 +99,11 @@ class HDP(Agent):
             "model": BatchedMLP(runs, obs_dim + act_dim, 0 if lq else c.hidden, obs_dim,
                                 shortcut=True, bias=not lq, init=0.0 if lq else 0.1,
                                 generator=gen, dtype=DTYPE),
-            "critic": make_critic(c.approximator, runs, obs_dim, c.hidden, c.shortcut, c.init,
-                                  gen),
+            "critic": (Quadratic(runs, obs_dim, linear=c.bias, generator=gen, dtype=DTYPE)
+                       if lq else make_critic(c.approximator, runs, obs_dim, c.hidden, c.shortcut,
+                                              c.init, gen, bias=c.bias)),
             "actor": make_actor(c.approximator, runs, obs_dim, act_dim, c.hidden, c.shortcut,
-                                c.init, gen),
+                                c.init, gen, bias=c.bias),
         }
         self.params = {name: net.init_params() for name, net in self.nets.items()}
 

@@ -9,6 +9,18 @@ value ``-x' P x``. Sign or transpose errors in an update move these far away.
 Exploration: Gaussian ``N(0, 0.5^2)`` on the action (the critic sees it), episodes of 20 steps
 from uniform states in ``[-1, 1]^2``. The learning rates per algorithm are below
 (:data:`SETTINGS`); constant rates, one update cycle per step.
+
+HDP's state-value critic ``V(x)`` is trained on ``r(x, u + w) + gamma V(x')`` and so evaluates the
+behaviour policy, exploration ``w`` included: ``-(x' P_K x + c)`` with ``c = s^2 (tr R + gamma tr
+B'P_K B) / (1 - gamma)`` (about 7.8 here). Its quadratic critic has affine terms
+(``HDPConfig.bias``); without them the constant is absorbed into ``P`` (value error 0.67, own-policy
+error 0.65, gain error 0.30 at 300 episodes, against 0.07, 0.07 and 0.11 with them).
+
+GrHDP's critic ``J(x, u, s)`` sees the reinforcement only through the goal network's ``s``, and the
+goal network learns only through ``dJ/ds``. Its LQ critic is quadratic in ``(x, u)`` and linear in
+``s`` (:class:`toolbox.adp.grhdp.GoalCritic`); a full quadratic form in ``(x, u, s)`` has no term
+linear in ``s``, so ``dJ/ds`` starts at zero and grows with ``s`` (with ``lr_goal`` 0.001 the
+critic stayed near 0, value error 1.06; with 0.01 both runs diverged).
 """
 
 from __future__ import annotations
@@ -23,6 +35,12 @@ from toolbox.adp.common import DTYPE
 from toolbox.adp.noise import Noise
 
 GAMMA = 0.95
+#: standard deviation of the Gaussian exploration on the action
+EXPLORE = 0.5
+#: algorithms whose critic evaluates the behaviour policy (exploration included): HDP's ``V(x)``
+#: is trained on ``r(x, u + w) + gamma V(x')``; the action-dependent critics bootstrap on the
+#: greedy action ``A(x')`` and evaluate the deterministic policy
+BEHAVIOUR_VALUE = ("hdp",)
 _CONSTANT = {"lr_decay": 0.0, "critic_cycles": 1, "actor_cycles": 1, "critic_tol": 0.0,
              "actor_tol": 0.0}
 SETTINGS: dict[str, dict[str, Any]] = {
@@ -56,7 +74,10 @@ def lq_check(algo: str, *, episodes: int = 300, runs: int = 4, seed: int = 0) ->
     the worst relative gain error ``gain_error`` (``max |K - K_lqr| / max |K_lqr|``) and value
     error ``value_error`` (the same for ``P``), ``P_own`` (the exact discounted value of each
     run's own learned policy, from the Lyapunov equation) with ``own_value_error`` (``P`` against
-    it: how well the critic evaluates the policy it has), and ``wall_s``.
+    it: how well the critic evaluates the policy it has), the fitted constants ``c`` (value
+    ``-(x'Px + c)``) against ``c_own``, the constant exploration adds to the value of the
+    behaviour policy (:data:`BEHAVIOUR_VALUE` algorithms; 0 for the others) with
+    ``constant_error`` (``max |c - c_own| / max(|c_own|, 1)``), and ``wall_s``.
 
     Examples
     --------
@@ -67,17 +88,42 @@ def lq_check(algo: str, *, episodes: int = 300, runs: int = 4, seed: int = 0) ->
     task = tasks.make("lq2")
     k_lqr, p_lqr = task.lqr(GAMMA)
     agent = make_agent(algo, task, runs=runs, seed=seed, approximator="lq", **SETTINGS[algo])
-    res = runner.train(agent, task, runs=runs, seed=seed + 1, noise=Noise(explore=0.5),
+    res = runner.train(agent, task, runs=runs, seed=seed + 1, noise=Noise(explore=EXPLORE),
                        max_trials=episodes)
     gains = -agent.params["actor"]["W2"].transpose(1, 2).numpy()
-    values = np.stack([_fit_value(agent, i, task.obs_dim) for i in range(runs)])
+    fits = [_fit_value(agent, i, task.obs_dim) for i in range(runs)]
+    values, consts = np.stack([f[0] for f in fits]), np.array([f[1] for f in fits])
     scale_k, scale_p = np.abs(k_lqr).max(), np.abs(p_lqr).max()
     own = np.stack([_policy_value(task, gains[i], GAMMA) for i in range(runs)])
+    sigma = EXPLORE if algo in BEHAVIOUR_VALUE else 0.0
+    own_c = np.array([_noise_constant(task, own[i], GAMMA, sigma) for i in range(runs)])
     return {"algo": algo, "K_lqr": k_lqr, "P_lqr": p_lqr, "K": gains, "P": values, "P_own": own,
+            "c": consts, "c_own": own_c,
             "gain_error": float(np.abs(gains - k_lqr).max() / scale_k),
             "value_error": float(np.abs(values - p_lqr).max() / scale_p),
             "own_value_error": float(np.abs(values - own).max() / np.abs(own).max()),
+            "constant_error": float(np.abs(consts - own_c).max() / max(np.abs(own_c).max(), 1.0)),
+            "model_error": _model_error(agent, task),
             "diverged": int(res.diverged.sum()), "wall_s": res.wall_s}
+
+
+def _model_error(agent: Any, task: Any) -> float | None:
+    """HDP's linear model ``x' = [A B] [x; u]`` against the plant: max-abs error relative to the
+    largest entry of ``[A B]`` (``None`` for the model-free algorithms)."""
+    if "model" not in agent.params:
+        return None
+    ab = np.concatenate([task.A.numpy(), task.B.numpy()], 1)
+    learned = agent.params["model"]["W2"].transpose(1, 2).numpy()
+    return float(np.abs(learned - ab).max() / np.abs(ab).max())
+
+
+def _noise_constant(task: Any, p_own: np.ndarray, gamma: float, sigma: float) -> float:
+    """``c = s^2 (tr R + gamma tr B'PB) / (1 - gamma)``: what exploration ``N(0, s^2)`` on the
+    action adds to the discounted cost ``x'Px`` of the policy (0 for ``s = 0``)."""
+    if sigma == 0.0:
+        return 0.0
+    b, r = task.B.numpy(), task.R.numpy()
+    return float(sigma ** 2 * (np.trace(r) + gamma * np.trace(b.T @ p_own @ b)) / (1 - gamma))
 
 
 def _policy_value(task: Any, gain: np.ndarray, gamma: float) -> np.ndarray:
@@ -92,15 +138,20 @@ def _policy_value(task: Any, gain: np.ndarray, gamma: float) -> np.ndarray:
     return scipy.linalg.solve_discrete_lyapunov(closed.T, cost)
 
 
-def _fit_value(agent: Any, run: int, n: int) -> np.ndarray:
-    """Least-squares ``P`` with ``-x'Px = J(x, A(x))`` over a grid of states (run ``run``)."""
+def _fit_value(agent: Any, run: int, n: int) -> tuple[np.ndarray, float]:
+    """Least-squares ``P`` and ``c`` with ``-(x'Px + c) = J(x, A(x))`` over a grid of states.
+
+    The fit also has linear terms (the grid is symmetric, so they do not leak into ``P``); the
+    constant is the part of a behaviour-policy value (HDP's ``V``) that exploration adds.
+    """
     grid = np.stack(np.meshgrid(*[np.linspace(-1, 1, 5)] * n), -1).reshape(-1, n)
     obs = torch.tensor(grid, dtype=DTYPE)[None].expand(agent.runs, -1, -1)
     values = np.stack([agent.value(obs[:, k], agent.act(obs[:, k]))[run].item()
                        for k in range(grid.shape[0])])
     iu = np.triu_indices(n)
     feats = np.stack([grid[:, i] * grid[:, j] * (1 if i == j else 2) for i, j in zip(*iu)], 1)
+    feats = np.concatenate([feats, grid, np.ones((grid.shape[0], 1))], 1)
     coef = np.linalg.lstsq(feats, -values, rcond=None)[0]
     p = np.zeros((n, n))
-    p[iu] = coef
-    return p + np.triu(p, 1).T
+    p[iu] = coef[:len(iu[0])]
+    return p + np.triu(p, 1).T, float(coef[-1])
