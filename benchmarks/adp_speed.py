@@ -38,14 +38,20 @@ def main() -> None:
     torch.set_num_threads(1)
     one = run_steps(args.algo, 1, args.steps, 0)
     batch = run_steps(args.algo, 100, args.steps, 0)
-    loop = sum(run_steps(args.algo, 1, args.steps, s) for s in range(args.loop))
+    singles = [run_steps(args.algo, 1, args.steps, s) for s in range(args.loop)]
+    loop = sum(singles)
     rate1, rate100 = args.steps / one, 100 * args.steps / batch
     rate_loop = args.loop * args.steps / loop
     lines = [f"# ADP batching speed ({args.algo}, cart-pole, {args.steps} steps, 1 thread)", "",
              "| setting | run-steps/s |", "|---|---|",
              f"| 1 run | {rate1:.0f} |", f"| 100 runs batched | {rate100:.0f} |",
              f"| loop of {args.loop} single runs | {rate_loop:.0f} |", "",
-             f"Speed-up of the batch over the loop: {rate100 / rate_loop:.1f}x", ""]
+             f"Speed-up of the batch over the loop: {rate100 / rate_loop:.1f}x", "",
+             "A step's cost depends on how many of Si & Wang's internal cycles run (they stop once "
+             "a run's errors fall below the tolerances; a batch runs a cycle while any of its runs "
+             "needs it), so single runs differ by seed: "
+             + ", ".join(f"seed {i} {args.steps / t:.0f}" for i, t in enumerate(singles))
+             + " run-steps/s. Measured on a shared 2-core machine: compare ratios, not rates.", ""]
     text = "\n".join(lines)
     print(text)
     out = Path(__file__).resolve().parents[1] / "reports" / "adp_speed.md"
