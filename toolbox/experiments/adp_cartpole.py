@@ -266,8 +266,8 @@ MAX_STEPS = 10_000
 
 
 def table_cells(runs: int = 100, seed: int = 0, max_steps: int | None = MAX_STEPS) -> list[Any]:
-    """The cells of the published-table reproduction: ADHDP under every noise condition, and the
-    other algorithms noise-free.
+    """The cells of the published-table reproduction: every algorithm of :data:`ALGOS` under
+    every noise condition of :data:`PUBLISHED` (algorithm by algorithm, ADHDP first).
 
     Examples
     --------
@@ -276,11 +276,8 @@ def table_cells(runs: int = 100, seed: int = 0, max_steps: int | None = MAX_STEP
     """
     from toolbox.adp.sweep import Cell
 
-    cells = [Cell("adhdp", noise=noise, runs=runs, seed=seed, max_steps=max_steps)
-             for noise in PUBLISHED]
-    cells += [Cell(algo, runs=runs, seed=seed, options=ALGOS[algo], max_steps=max_steps)
-              for algo in ("nshdp", "hdp-lambda", "grhdp")]
-    return cells
+    return [Cell(algo, noise=noise, runs=runs, seed=seed, options=ALGOS[algo], max_steps=max_steps)
+            for algo in ("adhdp", "nshdp", "hdp-lambda", "grhdp") for noise in PUBLISHED]
 
 
 def main(argv: list[str] | None = None) -> int:
