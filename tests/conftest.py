@@ -28,3 +28,14 @@ def run_notebook(monkeypatch) -> Callable[[str, int], str]:
                        for o in c.get("outputs", []))
 
     return run
+
+
+@pytest.fixture(scope="module")
+def one_torch_thread():
+    """Run a module's tests on one torch thread (tiny tensors: threads only add overhead)."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

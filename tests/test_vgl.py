@@ -17,13 +17,7 @@ from toolbox.vgl import make_agent, references, tasks
 from toolbox.vgl.common import DTYPE, Trajectory, train, vgl_targets
 from toolbox.vgl.snvgl import greedy_control
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _riccati(task: tasks.LinearQuadratic, gamma: float) -> tuple[np.ndarray, np.ndarray]:

@@ -10,13 +10,7 @@ import torch
 from toolbox.vgl import io, make_agent, tasks
 from toolbox.vgl.common import DTYPE, evaluate, input_jacobian, train, vgl_targets
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.mark.parametrize("lam", [0.0, 0.7, 1.0])

@@ -17,12 +17,7 @@ from toolbox.vgl.common import evaluate, train
 RTOL = 1e-9
 
 
-@pytest.fixture(autouse=True, scope="module")
-def _one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _pair(algo: str, plant: str = "diffdrive", runs: int = 2, seed: int = 1, spread: float = 0.0,
