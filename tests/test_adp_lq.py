@@ -49,3 +49,25 @@ def test_critic_reaches_the_riccati_value_and_the_gain_moves_toward_lqr(algo):
         # constant is s^2 (tr R + gamma tr B'P_K B) / (1 - gamma) (about 7.8 here)
         assert out["c_own"].min() > 7.0
         assert out["constant_error"] < 0.15
+
+
+def test_learning_curves_leave_the_training_unchanged_and_end_at_the_final_errors(tmp_path):
+    from toolbox.experiments.adp_lq import plot_lq_check
+
+    plain = lq_check("nshdp", episodes=30, runs=2, seed=0)
+    traced = lq_check("nshdp", episodes=30, runs=2, seed=0, every=10)
+    # recording reads the weights only: the same training, to the bit
+    assert np.array_equal(plain["K"], traced["K"]) and np.array_equal(plain["P"], traced["P"])
+    h = traced["history"]
+    assert h["episode"].tolist() == [0, 10, 20, 30]
+    # the start u = 0 (a zero linear actor) is gain error 1 exactly
+    assert np.allclose(h["gain_error"][0], 1.0)
+    # the last record is the final measure, computed at a different place
+    assert h["gain_error"][-1].max() == pytest.approx(traced["gain_error"], rel=1e-12)
+    assert h["value_error"][-1].max() == pytest.approx(traced["value_error"], rel=1e-12)
+    assert plot_lq_check([traced], tmp_path / "lq.png").stat().st_size > 0
+
+
+def test_bad_recording_period_is_refused():
+    with pytest.raises(ValueError, match="every=0 is not allowed"):
+        lq_check("adhdp", episodes=2, runs=1, every=0)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -78,7 +79,8 @@ class TrainResult:
 
 def train(agent: Any, task: Any, *, runs: int, seed: int, noise: Noise | None = None,
           success_steps: int = 1000, max_trials: int = 1000, record: int | None = None,
-          progress_bar: bool | None = None, max_steps: int | None = None) -> TrainResult:
+          progress_bar: bool | None = None, max_steps: int | None = None,
+          callback: Callable[[int, Any, torch.Tensor], None] | None = None) -> TrainResult:
     """Train ``runs`` independent runs of ``agent`` on ``task`` together.
 
     Parameters
@@ -93,6 +95,9 @@ def train(agent: Any, task: Any, *, runs: int, seed: int, noise: Noise | None = 
     record : index of a run whose last trial is traced (for figures), or ``None``.
     progress_bar : draw a progress bar (default: on a terminal).
     max_steps : stop after this many batched steps (the runs still learning count as failed).
+    callback : called as ``callback(step, agent, ended)`` after every batched step (``ended``:
+        ``(R,)`` the runs whose trial or episode ended at this step), e.g. to record learning
+        curves; it must not change the agent.
 
     Returns
     -------
@@ -148,6 +153,8 @@ def train(agent: Any, task: Any, *, runs: int, seed: int, noise: Noise | None = 
             returns[i].append(float(ret[i]))
             lengths[i].append(int(trial_len[i]))
         ret = torch.where(reset, 0.0, ret)
+        if callback is not None:
+            callback(steps, agent, ended)
         if record is not None and bool(ended[record]):
             last = {k: torch.stack(v).numpy() for k, v in trace.items()}
             trace = {}

@@ -280,6 +280,65 @@ def table_cells(runs: int = 100, seed: int = 0, max_steps: int | None = MAX_STEP
             for algo in ("adhdp", "nshdp", "hdp-lambda", "grhdp") for noise in PUBLISHED]
 
 
+def success_curve(row: dict[str, Any], max_trials: int = 1000) -> np.ndarray:
+    """Percentage of a cell's runs that have learned to balance by trial ``1 .. max_trials``.
+
+    Examples
+    --------
+    >>> success_curve({"trials": [2, 3, 9], "success": [True, True, False]}, 4).tolist()
+    [0.0, 33.33333333333333, 66.66666666666666, 66.66666666666666]
+    """
+    trials = np.asarray(row["trials"])
+    won = np.asarray(row["success"], dtype=bool)
+    k = np.arange(1, max_trials + 1)
+    return 100.0 * (won[None, :] & (trials[None, :] <= k[:, None])).sum(1) / trials.size
+
+
+def plot_success_curves(rows: list[dict[str, Any]], path: str | Path) -> Path:
+    """The learning curves of the table: for each noise condition, the percentage of runs that
+    have learned by trial ``k``, one line per algorithm, with Si & Wang's mean trials marked.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> rows = [{"algo": "adhdp", "noise": "none", "trials": [2, 5], "success": [True, True]}]
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     os.path.basename(plot_success_curves(rows, os.path.join(d, "c.png")))
+    'c.png'
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    noises = [n for n in PUBLISHED if any(r["noise"] == n for r in rows)]
+    cols = min(4, len(noises))
+    nrows = -(-len(noises) // cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(3.6 * cols, 3.0 * nrows), sharey=True,
+                             squeeze=False)
+    colors = dict(zip(ALGOS, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
+    for ax, noise in zip(axes.flat, noises):
+        for row in rows:
+            if row["noise"] == noise:
+                ax.semilogx(np.arange(1, 1001), success_curve(row), color=colors.get(row["algo"]),
+                            label=row["algo"])
+        ax.axvline(PUBLISHED[noise][1], color="k", ls=":", lw=1)
+        ax.set_title(f"{noise} (dotted: Si & Wang mean)", fontsize=9)
+        ax.set_xlabel("trial")
+        ax.grid(True, which="both", alpha=0.3)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("runs learned (%)")
+    for ax in list(axes.flat)[len(noises):]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m toolbox.experiments.adp_cartpole``: the table and figures of experiment 1.
 
@@ -299,6 +358,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--data", default="reports/data/adp_cartpole")
     parser.add_argument("--saved-only", action="store_true")
     parser.add_argument("--figures", action="store_true")
+    parser.add_argument("--curves", default="reports/figures/adp_cartpole_success.png",
+                        help="learning-curve figure of the saved cells ('' for none)")
     parser.add_argument("--report", default="reports/adp_cartpole_table.md")
     args = parser.parse_args(argv)
     cells = table_cells(args.runs, args.seed)
@@ -316,6 +377,8 @@ def main(argv: list[str] | None = None) -> int:
              markdown_table(rows), ""]
     Path(args.report).write_text("\n".join(lines))
     print(f"wrote {args.report} ({len(rows)} cells)")
+    if args.curves and rows:
+        print(f"wrote {plot_success_curves(rows, args.curves)}")
     if args.figures:
         for algo in ("adhdp", "nshdp"):
             for path in last_trial_figures(algo, "reports/figures", runs=4, seed=args.seed,

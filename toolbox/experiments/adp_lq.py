@@ -25,6 +25,7 @@ critic stayed near 0, value error 1.06; with 0.01 both runs diverged).
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -58,7 +59,8 @@ SETTINGS: dict[str, dict[str, Any]] = {
 }
 
 
-def lq_check(algo: str, *, episodes: int = 300, runs: int = 4, seed: int = 0) -> dict[str, Any]:
+def lq_check(algo: str, *, episodes: int = 300, runs: int = 4, seed: int = 0,
+             every: int | None = None) -> dict[str, Any]:
     """Train ``algo`` on the LQ plant; compare its gain and value with ``control.dlqr``.
 
     Parameters
@@ -67,12 +69,14 @@ def lq_check(algo: str, *, episodes: int = 300, runs: int = 4, seed: int = 0) ->
     episodes : training episodes (20 steps each).
     runs : independent runs (batched).
     seed : seed of weights, states and exploration.
+    every : also record the learning curves, every ``every`` episodes (``None``: only the end).
 
     Returns
     -------
     dict with ``K_lqr``, ``P_lqr``, per-run learned gains ``K`` and fitted value matrices ``P``,
     the worst relative gain error ``gain_error`` (``max |K - K_lqr| / max |K_lqr|``) and value
-    error ``value_error`` (the same for ``P``), ``P_own`` (the exact discounted value of each
+    error ``value_error`` (the same for ``P``), with ``every`` a ``history`` of ``episode``,
+    ``gain_error`` and ``value_error`` ``(records, runs)`` (the same measures per run), ``P_own`` (the exact discounted value of each
     run's own learned policy, from the Lyapunov equation) with ``own_value_error`` (``P`` against
     it: how well the critic evaluates the policy it has), the fitted constants ``c`` (value
     ``-(x'Px + c)``) against ``c_own``, the constant exploration adds to the value of the
@@ -87,13 +91,35 @@ def lq_check(algo: str, *, episodes: int = 300, runs: int = 4, seed: int = 0) ->
     """
     task = tasks.make("lq2")
     k_lqr, p_lqr = task.lqr(GAMMA)
+    if every is not None and not (isinstance(every, int) and every >= 1):
+        raise ValueError(f"every={every!r} is not allowed; allowed: None or an integer >= 1 "
+                         "(episodes)")
     agent = make_agent(algo, task, runs=runs, seed=seed, approximator="lq", **SETTINGS[algo])
+    scale_k, scale_p = np.abs(k_lqr).max(), np.abs(p_lqr).max()
+    history: dict[str, list[Any]] = {"episode": [], "gain_error": [], "value_error": []}
+
+    def errors() -> tuple[np.ndarray, np.ndarray]:
+        k = _gains(agent)
+        p = np.stack([_fit_value(agent, i, task.obs_dim)[0] for i in range(runs)])
+        return (np.abs(k - k_lqr).max(axis=(1, 2)) / scale_k,
+                np.abs(p - p_lqr).max(axis=(1, 2)) / scale_p)
+
+    def record(step: int, _agent: Any, ended: torch.Tensor) -> None:
+        episode = step // task.episode_steps
+        if bool(ended.any()) and episode % every == 0:
+            gain_error, value_error = errors()
+            history["episode"].append(episode)
+            history["gain_error"].append(gain_error)
+            history["value_error"].append(value_error)
+
+    if every is not None:
+        gain_error, value_error = errors()
+        history = {"episode": [0], "gain_error": [gain_error], "value_error": [value_error]}
     res = runner.train(agent, task, runs=runs, seed=seed + 1, noise=Noise(explore=EXPLORE),
-                       max_trials=episodes)
-    gains = -agent.params["actor"]["W2"].transpose(1, 2).numpy()
+                       max_trials=episodes, callback=record if every is not None else None)
+    gains = _gains(agent)
     fits = [_fit_value(agent, i, task.obs_dim) for i in range(runs)]
     values, consts = np.stack([f[0] for f in fits]), np.array([f[1] for f in fits])
-    scale_k, scale_p = np.abs(k_lqr).max(), np.abs(p_lqr).max()
     own = np.stack([_policy_value(task, gains[i], GAMMA) for i in range(runs)])
     sigma = EXPLORE if algo in BEHAVIOUR_VALUE else 0.0
     own_c = np.array([_noise_constant(task, own[i], GAMMA, sigma) for i in range(runs)])
@@ -104,7 +130,14 @@ def lq_check(algo: str, *, episodes: int = 300, runs: int = 4, seed: int = 0) ->
             "own_value_error": float(np.abs(values - own).max() / np.abs(own).max()),
             "constant_error": float(np.abs(consts - own_c).max() / max(np.abs(own_c).max(), 1.0)),
             "model_error": _model_error(agent, task),
-            "diverged": int(res.diverged.sum()), "wall_s": res.wall_s}
+            "diverged": int(res.diverged.sum()), "wall_s": res.wall_s,
+            **({"history": {k: np.asarray(v) for k, v in history.items()}}
+               if every is not None else {})}
+
+
+def _gains(agent: Any) -> np.ndarray:
+    """Each run's linear actor as an LQR gain ``K`` (``u = -K x``), ``(R, m, n)``."""
+    return -agent.params["actor"]["W2"].transpose(1, 2).numpy()
 
 
 def _model_error(agent: Any, task: Any) -> float | None:
@@ -155,3 +188,92 @@ def _fit_value(agent: Any, run: int, n: int) -> tuple[np.ndarray, float]:
     p = np.zeros((n, n))
     p[iu] = coef[:len(iu[0])]
     return p + np.triu(p, 1).T, float(coef[-1])
+
+
+def plot_lq_check(results: list[dict[str, Any]], path: str | Path) -> Path:
+    """Learning curves of the LQ check: gain and value errors against episodes, one line per
+    algorithm (the mean over runs, the band from the best to the worst run).
+
+    Parameters
+    ----------
+    results : :func:`lq_check` outputs, each with a ``history`` (``every`` given).
+    path : the figure file to write.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> out = lq_check("adhdp", episodes=4, runs=2, every=2)
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     os.path.basename(plot_lq_check([out], os.path.join(d, "lq.png")))
+    'lq.png'
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharex=True)
+    for out in results:
+        if "history" not in out:
+            raise ValueError(f"results for {out.get('algo')!r} have no history; allowed: "
+                             "lq_check(..., every=N) outputs")
+        h = out["history"]
+        for ax, key in zip(axes, ("gain_error", "value_error")):
+            curve = np.asarray(h[key], dtype=float)
+            line, = ax.semilogy(h["episode"], curve.mean(1), label=out["algo"])
+            ax.fill_between(h["episode"], curve.min(1), curve.max(1), color=line.get_color(),
+                            alpha=0.2)
+    axes[0].set_title("policy gain: max |K - K_lqr| / max |K_lqr|")
+    axes[1].set_title("critic: max |P - P_riccati| / max |P_riccati|")
+    for ax in axes:
+        ax.set_xlabel("episode (20 steps)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m toolbox.experiments.adp_lq``: every algorithm's LQ check, its table and figure.
+
+    Prints one line per algorithm (``--json``: one object on stdout) and writes the learning
+    curves to ``--figure``.
+    """
+    import argparse
+    import json
+
+    parser = argparse.ArgumentParser(prog="python -m toolbox.experiments.adp_lq")
+    parser.add_argument("--algos", default=",".join(SETTINGS))
+    parser.add_argument("--episodes", type=int, default=300)
+    parser.add_argument("--runs", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--every", type=int, default=10)
+    parser.add_argument("--figure", default="reports/figures/adp_lq_check.png")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    algos = [a for a in args.algos.split(",") if a]
+    unknown = [a for a in algos if a not in SETTINGS]
+    if unknown:
+        parser.error(f"--algos: {', '.join(unknown)} not known; allowed: {', '.join(SETTINGS)}")
+    results = [lq_check(a, episodes=args.episodes, runs=args.runs, seed=args.seed,
+                        every=args.every) for a in algos]
+    plot_lq_check(results, args.figure)
+    keys = ("gain_error", "value_error", "own_value_error", "diverged", "wall_s")
+    summary = {out["algo"]: {k: out[k] for k in keys} for out in results}
+    if args.json:
+        print(json.dumps({"figure": args.figure, "episodes": args.episodes, "runs": args.runs,
+                          "seed": args.seed, "results": summary}))
+    else:
+        for algo, row in summary.items():
+            print(f"{algo:11s} gain {row['gain_error']:.3f}  value {row['value_error']:.3f}  "
+                  f"own {row['own_value_error']:.3f}  diverged {row['diverged']}")
+        print(f"wrote {args.figure}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

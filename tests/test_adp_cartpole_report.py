@@ -1,0 +1,35 @@
+"""The cart-pole table's learning curves, held against the table's own numbers.
+
+The curves are drawn from the saved 100-run cells in ``reports/data/adp_cartpole/``; the
+percentage learned by the last trial must be the cell's success rate, and the mean trial read off
+the curve's steps must be the cell's mean trials, computed from the per-run trial counts.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from toolbox.experiments.adp_cartpole import plot_success_curves, success_curve
+
+CELLS = sorted(Path("reports/data/adp_cartpole").glob("cartpole_*.json"))
+
+
+@pytest.mark.parametrize("path", CELLS[:4], ids=lambda p: p.stem[:40])
+def test_success_curve_ends_at_the_success_rate_and_its_steps_give_the_mean_trials(path):
+    row = json.loads(path.read_text())
+    curve = success_curve(row)
+    assert np.all(np.diff(curve) >= 0)
+    assert curve[-1] == pytest.approx(row["success_rate"])
+    steps = np.diff(np.concatenate([[0.0], curve]))  # percent of the runs learning at trial k
+    mean = (np.arange(1, curve.size + 1) * steps).sum() / curve[-1]
+    assert mean == pytest.approx(row["mean_trials"], rel=1e-9)
+
+
+def test_the_figure_is_drawn_from_the_saved_cells(tmp_path):
+    assert CELLS, "no saved cells in reports/data/adp_cartpole"
+    rows = [json.loads(p.read_text()) for p in CELLS]
+    assert plot_success_curves(rows, tmp_path / "c.png").stat().st_size > 10_000
