@@ -57,6 +57,7 @@ from toolbox.adp.common import (
     step_,
     td_cycles,
 )
+from toolbox.adp.engine_casadi import make_cycles
 
 
 @dataclass(frozen=True)
@@ -108,6 +109,7 @@ class ADHDP(Agent):
         }
         self.params = {name: net.init_params() for name, net in self.nets.items()}
         self.steps = torch.zeros(runs, dtype=torch.long)
+        self.cycles = make_cycles("adhdp", self)
 
     def learn(self, obs: torch.Tensor, u: torch.Tensor, r: torch.Tensor, obs_next: torch.Tensor,
               terminal: torch.Tensor, reset: torch.Tensor, active: torch.Tensor) -> None:
@@ -129,10 +131,16 @@ class ADHDP(Agent):
         live = (~terminal).to(DTYPE)
 
         u_next = actor.forward(pa, obs_next[:, None])[0][:, 0]
+        learner = active & ~terminal
+        if self.cycles is not None:
+            self.cycles.critic_step(pc, torch.cat([obs, u], -1), torch.cat([obs_next, u_next], -1),
+                                    r, live, lc, active)
+            self.cycles.actor_step(pa, [pc], obs_next, learner, la)
+            self.steps = torch.where(reset, 0, self.steps + 1)
+            return
         td_cycles(critic, pc, torch.cat([obs, u], -1), torch.cat([obs_next, u_next], -1), r, live,
                   c.alpha, c.critic_cycles, c.critic_tol, lc, active)
 
-        learner = active & ~terminal
         for _ in range(c.actor_cycles):
             ua, cache_a = actor.forward(pa, obs_next[:, None])
             j, cache_c = critic.forward(pc, torch.cat([obs_next[:, None], ua], -1))

@@ -43,7 +43,7 @@ OPTION_FLAGS = {"lam": "--lambda", "gamma": "--gamma", "lr_critic": "--lr-critic
 
 #: The options the HDP family (this module) reads.
 HDP_OPTIONS = ("lam", "gamma", "lr_critic", "lr_actor", "runs", "noise", "success_steps",
-               "max_trials", "save")
+               "max_trials", "save", "engine")
 
 
 def refuse_options(args: argparse.Namespace, allowed: tuple[str, ...], family: str) -> None:
@@ -125,8 +125,9 @@ def register(subparsers: Any) -> None:
     train.add_argument("--iterations", type=int, default=None,
                        help="value-gradient family: training iterations")
     train.add_argument("--engine", choices=("torch", "casadi"), default=None,
-                       help="value-gradient family: torch (default) or casadi (the same "
-                       "algorithm as one CasADi function per iteration, much faster)")
+                       help="torch (default) or casadi: value-gradient family, the same "
+                       "algorithm as one CasADi function per iteration; adhdp, nshdp, grhdp, "
+                       "the internal cycles compiled and run only for the runs that need them")
     train.add_argument("--json", action="store_true", help="print one JSON object")
     train.add_argument("--save", metavar="DIR", default=None, help="save the trained agents")
     train.set_defaults(func=_train)
@@ -146,6 +147,9 @@ def register(subparsers: Any) -> None:
     sweep.add_argument("--max-steps", type=int, default=None,
                        help="budget of batched steps per cell; runs still learning then count as "
                        "failed (reported as unfinished)")
+    sweep.add_argument("--engine", choices=("torch", "casadi"), default=None,
+                       help="adhdp, nshdp, grhdp: casadi compiles the internal cycles "
+                       "(toolbox.adp.engine_casadi; default torch)")
     sweep.add_argument("--jobs", type=int, default=-1, help="parallel cells (-1: every core)")
     sweep.add_argument("--backend", default="loky", help="loky, threading or dask")
     sweep.add_argument("--scheduler", default=None,
@@ -189,7 +193,30 @@ def config_options(args: argparse.Namespace) -> dict[str, Any]:
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{flag}={value!r} is not allowed; allowed: a finite number > 0")
             options[name] = value
+    engine = getattr(args, "engine", None)
+    if engine not in (None, "torch"):
+        check_engine(args.algo, engine)
+        options["engine"] = engine
     return options
+
+
+def check_engine(algo: str, engine: str) -> None:
+    """Refuse ``--engine`` values ``algo`` cannot run.
+
+    Examples
+    --------
+    >>> check_engine("hdp-lambda", "casadi")
+    Traceback (most recent call last):
+    ...
+    ValueError: --engine casadi does not apply to --algo hdp-lambda; allowed with: adhdp, nshdp, grhdp
+    """
+    from toolbox.adp.engine_casadi import ALGOS, ENGINES
+
+    if engine not in ENGINES:
+        raise ValueError(f"--engine {engine!r} is not known; allowed: {', '.join(ENGINES)}")
+    if engine == "casadi" and algo not in ALGOS:
+        raise ValueError(f"--engine casadi does not apply to --algo {algo}; allowed with: "
+                         f"{', '.join(ALGOS)}")
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -271,9 +298,18 @@ def sweep_cells(args: argparse.Namespace) -> list[Any]:
                          "integers, e.g. 0,1,2") from None
     lam = 0.95 if args.lam is None else args.lam
     check_fraction("--lambda", lam)
+    engine = getattr(args, "engine", None)
+    if engine not in (None, "torch"):
+        for algo in algos:
+            check_engine(algo, engine)
+
+    def options(algo: str) -> dict[str, Any]:
+        out: dict[str, Any] = {"lam": lam} if algo in _LAMBDA_ALGOS else {}
+        return out | ({"engine": engine} if engine not in (None, "torch") else {})
+
     return [Cell(algo, plant=args.plant, noise=noise, runs=args.runs, seed=seed,
                  success_steps=args.success_steps, max_trials=args.max_trials,
-                 options={"lam": lam} if algo in _LAMBDA_ALGOS else {}, max_steps=args.max_steps)
+                 options=options(algo), max_steps=args.max_steps)
             for algo in algos for noise in (args.noise or ["none"]) for seed in seeds]
 
 

@@ -73,6 +73,9 @@ class OnlineTraining:
     critic_tol, actor_tol : a cycle loop stops once ``e^2 / 2`` is below this.
     approximator : ``"mlp"`` (tanh networks) or ``"lq"`` (quadratic critic, linear actor: the
         linear-quadratic check).
+    engine : ``"torch"``, or ``"casadi"``: the internal cycles compiled with CasADi and run only
+        for the runs that still need them (:mod:`toolbox.adp.engine_casadi`; same updates, the
+        weights agree to rounding).
 
     Examples
     --------
@@ -97,6 +100,7 @@ class OnlineTraining:
     critic_tol: float = 0.05
     actor_tol: float = 0.005
     approximator: str = "mlp"
+    engine: str = "torch"
 
 
 def check_config(config: Any) -> None:

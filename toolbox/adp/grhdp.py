@@ -45,6 +45,7 @@ from toolbox.adp.common import (
     schedule,
     step_,
 )
+from toolbox.adp.engine_casadi import make_cycles
 from toolbox.nets import BatchedMLP, Quadratic
 
 
@@ -174,6 +175,7 @@ class GrHDP(Agent):
         }
         self.params = {name: net.init_params() for name, net in self.nets.items()}
         self.steps = torch.zeros(runs, dtype=torch.long)
+        self.cycles = make_cycles("grhdp", self)
 
     def value(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """``J(x, u, G(x, u))`` ``(R,)``.
@@ -203,6 +205,9 @@ class GrHDP(Agent):
         live = (~terminal).to(DTYPE)
         u_next = actor.forward(pa, obs_next[:, None])[0]
         pair = torch.stack([torch.cat([obs, u], -1), torch.cat([obs_next, u_next[:, 0]], -1)], 1)
+        if self.cycles is not None:
+            self._learn_compiled(pair, r, live, lr, active, active & ~terminal, reset)
+            return
 
         for _ in range(c.goal_cycles):
             s, cache_g = goal.forward(pg, pair)
@@ -249,5 +254,21 @@ class GrHDP(Agent):
             grad_u = gx[..., self.obs_dim:-1] + gs[..., self.obs_dim:]
             grads, _ = actor.backward(pa, cache_a, grad_u)
             step_(pa, grads, lr["actor"])
+        restart = reset if c.restart_schedule else torch.zeros_like(reset)
+        self.steps = torch.where(restart, 0, self.steps + 1)
+
+    def _learn_compiled(self, pair: torch.Tensor, r: torch.Tensor, live: torch.Tensor,
+                        lr: dict[str, torch.Tensor], active: torch.Tensor, learner: torch.Tensor,
+                        reset: torch.Tensor) -> None:
+        """:meth:`learn`'s three loops with the CasADi engine (the same updates)."""
+        c, cycles = self.config, self.cycles
+        pg, pc, pa = self.params["goal"], self.params["critic"], self.params["actor"]
+        cycles.goal_step(pg, pc, pair[:, 0], pair[:, 1], r, live, lr["goal"], active)
+        s = self.nets["goal"].forward(pg, pair)[0]
+        side = 1 if c.internal_reward == "next" else 0
+        s_next = s[:, side, 0] * live + r * (1 - live)
+        x = torch.cat([pair, s], -1)
+        cycles.critic_step(pc, x[:, 0], x[:, 1], s_next, live, lr["critic"], active)
+        cycles.actor_step_grhdp(pa, pg, pc, pair[:, 1, :self.obs_dim], learner, lr["actor"])
         restart = reset if c.restart_schedule else torch.zeros_like(reset)
         self.steps = torch.where(restart, 0, self.steps + 1)

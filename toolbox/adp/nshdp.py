@@ -35,6 +35,7 @@ from toolbox.adp.common import (
     step_,
     td_cycles,
 )
+from toolbox.adp.engine_casadi import make_cycles
 from toolbox.adp.returns import lambda_returns
 
 
@@ -98,6 +99,7 @@ class NSHDP(Agent):
                     "terminal": torch.zeros(runs, n, dtype=torch.bool)}
         self.count = torch.zeros(runs, dtype=torch.long)
         self.steps = torch.zeros(runs, dtype=torch.long)
+        self.cycles = make_cycles("nshdp", self)
 
     def learn(self, obs: torch.Tensor, u: torch.Tensor, r: torch.Tensor, obs_next: torch.Tensor,
               terminal: torch.Tensor, reset: torch.Tensor, active: torch.Tensor) -> None:
@@ -113,9 +115,13 @@ class NSHDP(Agent):
         xu = torch.cat([obs, u], -1)
 
         u_next = actor.forward(pa, obs_next[:, None])[0][:, 0]
-        td_cycles(self.nets["critic"], self.params["critic"], xu,
-                  torch.cat([obs_next, u_next], -1), r, live, c.gamma, c.critic_cycles,
-                  c.critic_tol, lc, active)
+        if self.cycles is not None:
+            self.cycles.critic_step(self.params["critic"], xu, torch.cat([obs_next, u_next], -1),
+                                    r, live, lc, active)
+        else:
+            td_cycles(self.nets["critic"], self.params["critic"], xu,
+                      torch.cat([obs_next, u_next], -1), r, live, c.gamma, c.critic_cycles,
+                      c.critic_tol, lc, active)
 
         self._push(active, xu, r, obs_next, terminal)
         full = active & ~reset & (self.count >= c.n_steps)
@@ -155,6 +161,9 @@ class NSHDP(Agent):
         target = lambda_returns(b["r"], v_next, b["terminal"], self.count, c.gamma, c.lam)
         weight = samples.to(DTYPE)
         weight = (weight / weight.sum(1, keepdim=True).clamp(min=1))[..., None]
+        if self.cycles is not None:
+            self.cycles.window_step(pc, b["xu"], target, samples, weight[..., 0], lr)
+            return
         runs = samples.any(1)
         for _ in range(c.critic_cycles):
             j, cache = critic.forward(pc, b["xu"])
@@ -169,6 +178,10 @@ class NSHDP(Agent):
         """Actor cycles through both critics, the paths weighted ``1 - lambda`` and ``lambda``."""
         c, actor = self.config, self.nets["actor"]
         pa = self.params["actor"]
+        if self.cycles is not None:
+            self.cycles.actor_step(pa, [self.params["critic"], self.params["critic_lambda"]], obs,
+                                   learner, lr)
+            return
         for _ in range(c.actor_cycles):
             ua, cache_a = actor.forward(pa, obs[:, None])
             xu = torch.cat([obs[:, None], ua], -1)

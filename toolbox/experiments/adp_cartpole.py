@@ -265,18 +265,34 @@ def simulate_policies(agent: Any, task: Any, x0: np.ndarray, *, run: int = 0, st
 MAX_STEPS = 10_000
 
 
-def table_cells(runs: int = 100, seed: int = 0, max_steps: int | None = MAX_STEPS) -> list[Any]:
+def table_cells(runs: int = 100, seed: int = 0, max_steps: int | None = MAX_STEPS,
+                engine: str = "torch") -> list[Any]:
     """The cells of the published-table reproduction: every algorithm of :data:`ALGOS` under
     every noise condition of :data:`PUBLISHED` (algorithm by algorithm, ADHDP first).
+
+    ``engine="casadi"`` runs the algorithms it supports (:data:`toolbox.adp.engine_casadi.ALGOS`)
+    on it; HDP(lambda), a batch learner with no internal cycles, stays on torch.
 
     Examples
     --------
     >>> [c.noise for c in table_cells()][:3]
     ['none', 'actuator:0.05', 'actuator:0.1']
+    >>> [c.options.get("engine") for c in table_cells(engine="casadi")][::7]
+    ['casadi', 'casadi', None, 'casadi']
     """
+    from toolbox.adp.engine_casadi import ALGOS as COMPILED
+    from toolbox.adp.engine_casadi import ENGINES
     from toolbox.adp.sweep import Cell
 
-    return [Cell(algo, noise=noise, runs=runs, seed=seed, options=ALGOS[algo], max_steps=max_steps)
+    if engine not in ENGINES:
+        raise ValueError(f"engine={engine!r} is not known; allowed: {', '.join(ENGINES)}")
+
+    def options(algo: str) -> dict[str, Any]:
+        compiled = engine != "torch" and algo in COMPILED
+        return ALGOS[algo] | ({"engine": engine} if compiled else {})
+
+    return [Cell(algo, noise=noise, runs=runs, seed=seed, options=options(algo),
+                 max_steps=max_steps)
             for algo in ("adhdp", "nshdp", "hdp-lambda", "grhdp") for noise in PUBLISHED]
 
 
@@ -285,8 +301,8 @@ def success_curve(row: dict[str, Any], max_trials: int = 1000) -> np.ndarray:
 
     Examples
     --------
-    >>> success_curve({"trials": [2, 3, 9], "success": [True, True, False]}, 4).tolist()
-    [0.0, 33.33333333333333, 66.66666666666666, 66.66666666666666]
+    >>> success_curve({"trials": [2, 3, 9, 1], "success": [True, True, False, True]}, 4).tolist()
+    [25.0, 50.0, 75.0, 75.0]
     """
     trials = np.asarray(row["trials"])
     won = np.asarray(row["success"], dtype=bool)
@@ -361,8 +377,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--curves", default="reports/figures/adp_cartpole_success.png",
                         help="learning-curve figure of the saved cells ('' for none)")
     parser.add_argument("--report", default="reports/adp_cartpole_table.md")
+    parser.add_argument("--engine", choices=("torch", "casadi"), default="torch",
+                        help="engine of adhdp, nshdp and grhdp (hdp-lambda runs on torch)")
+    parser.add_argument("--max-steps", type=int, default=MAX_STEPS,
+                        help=f"budget of batched steps per cell (default {MAX_STEPS}; 0: none)")
     args = parser.parse_args(argv)
-    cells = table_cells(args.runs, args.seed)
+    cells = table_cells(args.runs, args.seed, args.max_steps or None, args.engine)
     if args.saved_only:
         cells = [c for c in cells if (Path(args.data) / f"{c.key()}.json").is_file()]
     rows = sweep(cells, out=args.data, n_jobs=args.jobs)
