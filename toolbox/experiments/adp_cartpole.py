@@ -60,13 +60,13 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
     ...                        "unfinished": 1, "trials": [3, 9], "success": [True, False],
     ...                        "wall_s": 1.0}]))
     ... # doctest: +NORMALIZE_WHITESPACE
-    | noise | algorithm | success % | mean trials (std) | median | runs | diverged | unfinished | wall s | Si & Wang (%/trials) | GrHDP trials |
-    |---|---|---|---|---|---|---|---|---|---|---|
-    | none | adhdp | 50 | 3.0 (0.0) | 3 | 2 | 0 | 1 | 1 | 100 / 6 | 13.7 |
+    | noise | algorithm | success % | mean trials (std) | median | runs | diverged | unfinished | engine | wall s | Si & Wang (%/trials) | GrHDP trials |
+    |---|---|---|---|---|---|---|---|---|---|---|---|
+    | none | adhdp | 50 | 3.0 (0.0) | 3 | 2 | 0 | 1 | torch | 1 | 100 / 6 | 13.7 |
     """
     header = ("| noise | algorithm | success % | mean trials (std) | median | runs | diverged "
-              "| unfinished | wall s | Si & Wang (%/trials) | GrHDP trials |")
-    lines = [header, "|---|---|---|---|---|---|---|---|---|---|---|"]
+              "| unfinished | engine | wall s | Si & Wang (%/trials) | GrHDP trials |")
+    lines = [header, "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         pub = PUBLISHED.get(r["noise"])
         won = [t for t, ok in zip(r["trials"], r["success"]) if ok]
@@ -74,9 +74,10 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
                 else f"{r['mean_trials']:.1f} ({r['std_trials']:.1f})")
         median = f"{np.median(won):g}" if won else "-"
         ref = f"{pub[0]:.0f} / {pub[1]:g}" if pub else "-"
+        engine = r.get("cell", {}).get("options", {}).get("engine", "torch")
         lines.append(f"| {r['noise']} | {r['algo']} | {r['success_rate']:.0f} | {mean} | "
                      f"{median} | {r['runs']} | {r['diverged']} | {r.get('unfinished', 0)} | "
-                     f"{r['wall_s']:.0f} | {ref} | {pub[2] if pub else '-'} |")
+                     f"{engine} | {r['wall_s']:.0f} | {ref} | {pub[2] if pub else '-'} |")
     return "\n".join(lines)
 
 
@@ -355,6 +356,44 @@ def plot_success_curves(rows: list[dict[str, Any]], path: str | Path) -> Path:
     return path
 
 
+def engine_comparison(data: str | Path, runs: int = 100, seed: int = 0,
+                      max_steps: int | None = MAX_STEPS) -> str:
+    """The cells saved with both engines side by side, as Markdown: success, mean trials,
+    divergences, unfinished runs and wall time, and how many runs ended with the same trial
+    count and outcome on both.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     engine_comparison(d).splitlines()[0][:24]
+    '| noise | algorithm | tor'
+    """
+    import json
+
+    pairs = zip(table_cells(runs, seed, max_steps, "torch"),
+                table_cells(runs, seed, max_steps, "casadi"))
+    lines = ["| noise | algorithm | torch: success % / mean trials / diverged / unfinished / wall s "
+             "| casadi: the same | runs with the same outcome and trial count |",
+             "|---|---|---|---|---|"]
+    for t_cell, c_cell in pairs:
+        paths = [Path(data) / f"{c.key()}.json" for c in (t_cell, c_cell)]
+        if t_cell.options == c_cell.options or not all(p.is_file() for p in paths):
+            continue
+        t, c = (json.loads(p.read_text()) for p in paths)
+        same = sum(a == b and x == y for a, b, x, y in
+                   zip(t["trials"], c["trials"], t["success"], c["success"]))
+
+        def cell(r: dict[str, Any]) -> str:
+            mean = "-" if r["mean_trials"] is None else f"{r['mean_trials']:.1f}"
+            return (f"{r['success_rate']:.0f} / {mean} / {r['diverged']} / {r['unfinished']} / "
+                    f"{r['wall_s']:.0f}")
+
+        lines.append(f"| {t['noise']} | {t['algo']} | {cell(t)} | {cell(c)} | {same} / "
+                     f"{len(t['trials'])} |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m toolbox.experiments.adp_cartpole``: the table and figures of experiment 1.
 
@@ -381,20 +420,31 @@ def main(argv: list[str] | None = None) -> int:
                         help="engine of adhdp, nshdp and grhdp (hdp-lambda runs on torch)")
     parser.add_argument("--max-steps", type=int, default=MAX_STEPS,
                         help=f"budget of batched steps per cell (default {MAX_STEPS}; 0: none)")
+    parser.add_argument("--algos", default=",".join(ALGOS),
+                        help=f"comma-separated subset of {', '.join(ALGOS)}")
     args = parser.parse_args(argv)
-    cells = table_cells(args.runs, args.seed, args.max_steps or None, args.engine)
+    algos = [a for a in args.algos.split(",") if a]
+    unknown = [a for a in algos if a not in ALGOS]
+    if unknown:
+        parser.error(f"--algos: {', '.join(unknown)} not known; allowed: {', '.join(ALGOS)}")
+    cells = [c for c in table_cells(args.runs, args.seed, args.max_steps or None, args.engine)
+             if c.algo in algos]
     if args.saved_only:
         cells = [c for c in cells if (Path(args.data) / f"{c.key()}.json").is_file()]
     rows = sweep(cells, out=args.data, n_jobs=args.jobs)
-    intro = (f"`python -m toolbox.experiments.adp_cartpole --runs {args.runs} --seed {args.seed}`"
-             f" (per-cell results in `{args.data}/`; the same cells as `toolbox sweep cartpole "
-             f"--max-steps {MAX_STEPS} ...`). Success: one trial of 1000 steps within 1000 trials "
-             f"and within a budget of {MAX_STEPS} batched steps (runs still learning then are "
-             "failures, counted as unfinished); binary +/-10 N. Mean, std and median over the "
-             "successful runs; wall time per cell as measured (several cells at a time on a "
-             "shared 2-core machine).")
+    budget = (f"within a budget of {args.max_steps} batched steps (runs still learning then are "
+              "failures, counted as unfinished)" if args.max_steps else "with no step budget")
+    intro = (f"`python -m toolbox.experiments.adp_cartpole --runs {args.runs} --seed {args.seed} "
+             f"--engine {args.engine} --max-steps {args.max_steps}` (per-cell results in "
+             f"`{args.data}/`; the same cells as `toolbox sweep cartpole ...`). Success: one "
+             f"trial of 1000 steps within 1000 trials, {budget}; binary +/-10 N. Mean, std and "
+             "median over the successful runs. Engine: HDP(lambda) always runs on torch; wall "
+             "time per cell as measured (several cells at a time on a shared 2-core machine).")
     lines = ["# Cart-pole, analytic twin: the 100-run table (generated)", "", intro, "",
              markdown_table(rows), ""]
+    if args.engine != "torch":
+        lines += ["## The same cells on both engines", "", engine_comparison(
+            args.data, args.runs, args.seed, args.max_steps or None), ""]
     Path(args.report).write_text("\n".join(lines))
     print(f"wrote {args.report} ({len(rows)} cells)")
     if args.curves and rows:
