@@ -442,9 +442,9 @@ def main(argv: list[str] | None = None) -> int:
              "time per cell as measured (several cells at a time on a shared 2-core machine).")
     lines = ["# Cart-pole, analytic twin: the 100-run table (generated)", "", intro, "",
              markdown_table(rows), ""]
-    if args.engine != "torch":
-        lines += ["## The same cells on both engines", "", engine_comparison(
-            args.data, args.runs, args.seed, args.max_steps or None), ""]
+    comparison = engine_comparison(args.data, args.runs, args.seed, args.max_steps or None)
+    if args.engine != "torch" and len(comparison.splitlines()) > 2:
+        lines += ["## The same cells on both engines", "", comparison, ""]
     Path(args.report).write_text("\n".join(lines))
     print(f"wrote {args.report} ({len(rows)} cells)")
     if args.curves and rows:
