@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from toolbox.experiments.adp_cartpole import plot_success_curves, success_curve
+from toolbox.experiments.adp_cartpole import main, plot_success_curves, pooled_table, success_curve
 
 CELLS = sorted(Path("reports/data/adp_cartpole").glob("cartpole_*.json"))
 
@@ -33,3 +33,29 @@ def test_the_figure_is_drawn_from_the_saved_cells(tmp_path):
     assert CELLS, "no saved cells in reports/data/adp_cartpole"
     rows = [json.loads(p.read_text()) for p in CELLS]
     assert plot_success_curves(rows, tmp_path / "c.png").stat().st_size > 10_000
+
+
+def test_the_pooled_table_of_one_seed_is_the_cell_itself():
+    row = json.loads(CELLS[0].read_text())
+    line = pooled_table([row]).splitlines()[2].split("|")
+    assert float(line[5]) == pytest.approx(row["success_rate"], abs=0.5)
+    mean, ci = line[6].split("[")
+    low, high = (float(v) for v in ci.rstrip(" ]").split(","))
+    assert float(mean) == pytest.approx(row["mean_trials"], abs=0.05)
+    assert low < row["mean_trials"] < high
+    assert int(line[8]) == row["diverged"]
+
+
+def test_pooling_two_seeds_counts_every_run():
+    a, b = (json.loads(p.read_text()) for p in CELLS[:2])
+    b = b | {"algo": a["algo"], "noise": a["noise"], "cell": a["cell"] | {"seed": 1}}
+    line = pooled_table([a, b]).splitlines()[2].split("|")
+    assert int(line[4]) == len(a["trials"]) + len(b["trials"])
+    won = [t for r in (a, b) for t, ok in zip(r["trials"], r["success"]) if ok]
+    assert float(line[6].split("[")[0]) == pytest.approx(np.mean(won), abs=0.05)
+
+
+def test_seeds_that_are_not_integers_are_refused(capsys):
+    with pytest.raises(SystemExit):
+        main(["--saved-only", "--seeds", "0,x"])
+    assert "--seeds" in capsys.readouterr().err

@@ -356,6 +356,66 @@ def plot_success_curves(rows: list[dict[str, Any]], path: str | Path) -> Path:
     return path
 
 
+def mean_trials_ci(trials: list[int], *, level: float = 0.95, seed: int = 0) -> tuple[float, float]:
+    """Bootstrap confidence interval (BCa, 10,000 resamples) of the mean of ``trials``, the
+    trial counts of the runs that learned.
+
+    Examples
+    --------
+    >>> low, high = mean_trials_ci([3, 5, 6, 7, 9, 12, 4, 8])
+    >>> bool(low < 6.75 < high)
+    True
+    """
+    from scipy.stats import bootstrap
+
+    data = np.asarray(trials, dtype=float)
+    if data.size < 2 or np.all(data == data[0]):
+        return float(data.mean()), float(data.mean())
+    res = bootstrap((data,), np.mean, confidence_level=level, n_resamples=10_000,
+                    method="BCa", random_state=np.random.default_rng(seed))
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def pooled_table(rows: list[dict[str, Any]], *, seed: int = 0) -> str:
+    """The cells of several seeds pooled per algorithm and noise condition, as Markdown: runs,
+    success, mean trials over the runs that learned with a 95 % bootstrap interval, median,
+    divergences, unfinished runs and each seed's own mean.
+
+    Examples
+    --------
+    >>> rows = [{"algo": "adhdp", "noise": "none", "cell": {"seed": s}, "trials": [2, 4, 9],
+    ...          "success": [True, True, False], "diverged": 0, "unfinished": 1} for s in (0, 1)]
+    >>> print(pooled_table(rows).splitlines()[2])
+    | none | adhdp | 0, 1 | 6 | 67 | 3.0 [2.0, 4.0] | 3 | 0 | 2 | 3.0, 3.0 | 100 / 6 |
+    """
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in rows:
+        groups.setdefault((r["noise"], r["algo"]), []).append(r)
+    lines = [("| noise | algorithm | seeds | runs | success % | mean trials [95 % CI] | median "
+              "| diverged | unfinished | mean trials per seed | Si & Wang (%/trials) |"),
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for (noise, algo), cells in groups.items():
+        cells = sorted(cells, key=lambda r: r["cell"]["seed"])
+        won = [t for r in cells for t, ok in zip(r["trials"], r["success"]) if ok]
+        runs = sum(len(r["trials"]) for r in cells)
+        per_seed = ", ".join(
+            f"{np.mean([t for t, ok in zip(r['trials'], r['success']) if ok]):.1f}"
+            if any(r["success"]) else "-" for r in cells)
+        if won:
+            low, high = mean_trials_ci(won, seed=seed)
+            mean = f"{np.mean(won):.1f} [{low:.1f}, {high:.1f}]"
+        else:
+            mean = "-"
+        pub = PUBLISHED.get(noise)
+        lines.append(
+            f"| {noise} | {algo} | {', '.join(str(r['cell']['seed']) for r in cells)} | {runs} "
+            f"| {100 * len(won) / runs:.0f} | {mean} | {f'{np.median(won):g}' if won else '-'} "
+            f"| {sum(r['diverged'] for r in cells)} "
+            f"| {sum(r.get('unfinished', 0) for r in cells)} | {per_seed} "
+            f"| {f'{pub[0]:.0f} / {pub[1]:g}' if pub else '-'} |")
+    return "\n".join(lines)
+
+
 def engine_comparison(data: str | Path, runs: int = 100, seed: int = 0,
                       max_steps: int | None = MAX_STEPS) -> str:
     """The cells saved with both engines side by side, as Markdown: success, mean trials,
@@ -367,14 +427,14 @@ def engine_comparison(data: str | Path, runs: int = 100, seed: int = 0,
     >>> import tempfile
     >>> with tempfile.TemporaryDirectory() as d:
     ...     engine_comparison(d).splitlines()[0][:24]
-    '| noise | algorithm | tor'
+    '| noise | algorithm | to'
     """
     import json
 
     pairs = zip(table_cells(runs, seed, max_steps, "torch"),
                 table_cells(runs, seed, max_steps, "casadi"))
-    lines = ["| noise | algorithm | torch: success % / mean trials / diverged / unfinished / wall s "
-             "| casadi: the same | runs with the same outcome and trial count |",
+    lines = [("| noise | algorithm | torch: success % / mean trials / diverged / unfinished / "
+              "wall s | casadi: the same | runs with the same outcome and trial count |"),
              "|---|---|---|---|---|"]
     for t_cell, c_cell in pairs:
         paths = [Path(data) / f"{c.key()}.json" for c in (t_cell, c_cell)]
@@ -409,6 +469,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m toolbox.experiments.adp_cartpole")
     parser.add_argument("--runs", type=int, default=100)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seeds", default="",
+                        help="comma-separated seeds: the cells of every seed, and a table "
+                             "pooled over them (default: --seed only)")
     parser.add_argument("--jobs", type=int, default=-1)
     parser.add_argument("--data", default="reports/data/adp_cartpole")
     parser.add_argument("--saved-only", action="store_true")
@@ -427,27 +490,38 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [a for a in algos if a not in ALGOS]
     if unknown:
         parser.error(f"--algos: {', '.join(unknown)} not known; allowed: {', '.join(ALGOS)}")
-    cells = [c for c in table_cells(args.runs, args.seed, args.max_steps or None, args.engine)
+    try:
+        seeds = [int(v) for v in args.seeds.split(",") if v.strip()] or [args.seed]
+    except ValueError:
+        parser.error(f"--seeds: {args.seeds!r} is not a comma-separated list of integers")
+    cells = [c for seed in seeds
+             for c in table_cells(args.runs, seed, args.max_steps or None, args.engine)
              if c.algo in algos]
     if args.saved_only:
         cells = [c for c in cells if (Path(args.data) / f"{c.key()}.json").is_file()]
     rows = sweep(cells, out=args.data, n_jobs=args.jobs)
     budget = (f"within a budget of {args.max_steps} batched steps (runs still learning then are "
               "failures, counted as unfinished)" if args.max_steps else "with no step budget")
-    intro = (f"`python -m toolbox.experiments.adp_cartpole --runs {args.runs} --seed {args.seed} "
+    seed_opt = f"--seeds {','.join(map(str, seeds))}" if len(seeds) > 1 else f"--seed {seeds[0]}"
+    intro = (f"`python -m toolbox.experiments.adp_cartpole --runs {args.runs} {seed_opt} "
              f"--engine {args.engine} --max-steps {args.max_steps}` (per-cell results in "
              f"`{args.data}/`; the same cells as `toolbox sweep cartpole ...`). Success: one "
              f"trial of 1000 steps within 1000 trials, {budget}; binary +/-10 N. Mean, std and "
              "median over the successful runs. Engine: HDP(lambda) always runs on torch; wall "
              "time per cell as measured (several cells at a time on a shared 2-core machine).")
-    lines = ["# Cart-pole, analytic twin: the 100-run table (generated)", "", intro, "",
-             markdown_table(rows), ""]
+    lines = ["# Cart-pole, analytic twin: the 100-run table (generated)", "", intro, ""]
+    if len(seeds) > 1:
+        lines += [("Pooled over the seeds: the interval is a BCa bootstrap of the mean over "
+                   "every run that learned (scipy.stats.bootstrap, 10,000 resamples)."), "",
+                  pooled_table(rows), ""]
+    else:
+        lines += [markdown_table(rows), ""]
     comparison = engine_comparison(args.data, args.runs, args.seed, args.max_steps or None)
     if args.engine != "torch" and len(comparison.splitlines()) > 2:
         lines += ["## The same cells on both engines", "", comparison, ""]
     Path(args.report).write_text("\n".join(lines))
     print(f"wrote {args.report} ({len(rows)} cells)")
-    if args.curves and rows:
+    if args.curves and rows and len(seeds) == 1:
         print(f"wrote {plot_success_curves(rows, args.curves)}")
     if args.figures:
         for algo in ("adhdp", "nshdp"):
