@@ -13,7 +13,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from toolbox.experiments.adp_cartpole import main, plot_success_curves, pooled_table, success_curve
+from toolbox.experiments.adp_cartpole import (
+    main,
+    plot_success_curves,
+    pooled_table,
+    success_curve,
+    table_cells,
+    twin_comparison,
+)
 
 CELLS = sorted(Path("reports/data/adp_cartpole").glob("cartpole_*.json"))
 
@@ -59,3 +66,20 @@ def test_seeds_that_are_not_integers_are_refused(capsys):
     with pytest.raises(SystemExit):
         main(["--saved-only", "--seeds", "0,x"])
     assert "--seeds" in capsys.readouterr().err
+
+
+def test_a_cell_compared_with_itself_gives_its_own_numbers_and_p_one():
+    row = json.loads(CELLS[0].read_text())
+    line = twin_comparison([row], [row]).splitlines()[2].split("|")
+    rate, trials, diverged = (v.strip() for v in line[3].split("/"))
+    assert float(rate) == pytest.approx(row["success_rate"], abs=0.5)
+    assert float(trials.split("(")[0]) == pytest.approx(row["mean_trials"], abs=0.05)
+    assert int(diverged) == row["diverged"]
+    assert line[3] == line[4]
+    assert float(line[5]) == float(line[6]) == 1.0
+
+
+def test_the_mjcf_cells_are_found_under_the_table_keys():
+    saved = {p.stem for p in Path("reports/data/adp_cartpole_mjcf").glob("*.json")}
+    keys = {c.key() for c in table_cells(engine="casadi", plant="mjcf:cartpole")}
+    assert saved and saved <= keys

@@ -7,6 +7,8 @@ noise condition, next to the published numbers (He, Ni & Fu 2012, Table 2, via R
 
 from __future__ import annotations
 
+import shlex
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -267,9 +269,10 @@ MAX_STEPS = 10_000
 
 
 def table_cells(runs: int = 100, seed: int = 0, max_steps: int | None = MAX_STEPS,
-                engine: str = "torch") -> list[Any]:
+                engine: str = "torch", plant: str = "cartpole") -> list[Any]:
     """The cells of the published-table reproduction: every algorithm of :data:`ALGOS` under
-    every noise condition of :data:`PUBLISHED` (algorithm by algorithm, ADHDP first).
+    every noise condition of :data:`PUBLISHED` (algorithm by algorithm, ADHDP first), on the
+    analytic twin ``"cartpole"`` or the MJCF twin ``"mjcf:cartpole"``.
 
     ``engine="casadi"`` runs the algorithms it supports (:data:`toolbox.adp.engine_casadi.ALGOS`)
     on it; HDP(lambda), a batch learner with no internal cycles, stays on torch.
@@ -292,7 +295,7 @@ def table_cells(runs: int = 100, seed: int = 0, max_steps: int | None = MAX_STEP
         compiled = engine != "torch" and algo in COMPILED
         return ALGOS[algo] | ({"engine": engine} if compiled else {})
 
-    return [Cell(algo, noise=noise, runs=runs, seed=seed, options=options(algo),
+    return [Cell(algo, plant=plant, noise=noise, runs=runs, seed=seed, options=options(algo),
                  max_steps=max_steps)
             for algo in ("adhdp", "nshdp", "hdp-lambda", "grhdp") for noise in PUBLISHED]
 
@@ -416,6 +419,44 @@ def pooled_table(rows: list[dict[str, Any]], *, seed: int = 0) -> str:
     return "\n".join(lines)
 
 
+def twin_comparison(rows: list[dict[str, Any]], twin_rows: list[dict[str, Any]]) -> str:
+    """The same cells on the analytic and the MJCF twin side by side, as Markdown: success and
+    mean (median) trials on each, Fisher's exact test on the successes and the Mann-Whitney U
+    test on the trial counts of the runs that learned (two-sided p-values, scipy.stats).
+
+    Examples
+    --------
+    >>> a = {"algo": "adhdp", "noise": "none", "trials": [2, 4, 9], "success": [True] * 3,
+    ...      "diverged": 0}
+    >>> print(twin_comparison([a], [a | {"trials": [3, 5, 8]}]).splitlines()[2])
+    | none | adhdp | 100 / 5.0 (4) / 0 | 100 / 5.3 (5) / 0 | 1.00 | 1.00 |
+    """
+    from scipy.stats import fisher_exact, mannwhitneyu
+
+    lines = [("| noise | algorithm | analytic: success % / mean trials (median) / diverged "
+              "| MJCF: the same | Fisher p (success) | Mann-Whitney p (trials) |"),
+             "|---|---|---|---|---|---|"]
+    twins = {(r["algo"], r["noise"]): r for r in twin_rows}
+    for a in rows:
+        m = twins.get((a["algo"], a["noise"]))
+        if m is None:
+            continue
+        won = [[t for t, ok in zip(r["trials"], r["success"]) if ok] for r in (a, m)]
+
+        def cell(r: dict[str, Any], w: list[int]) -> str:
+            rate = 100 * len(w) / len(r["trials"])
+            trials = f"{np.mean(w):.1f} ({np.median(w):g})" if w else "-"
+            return f"{rate:.0f} / {trials} / {r['diverged']}"
+
+        fisher = fisher_exact([[len(w), len(r["trials"]) - len(w)]
+                               for w, r in zip(won, (a, m))]).pvalue
+        mw = (f"{mannwhitneyu(*won, alternative='two-sided').pvalue:.2f}"
+              if all(won) else "-")
+        lines.append(f"| {a['noise']} | {a['algo']} | {cell(a, won[0])} | {cell(m, won[1])} "
+                     f"| {fisher:.2f} | {mw} |")
+    return "\n".join(lines)
+
+
 def engine_comparison(data: str | Path, runs: int = 100, seed: int = 0,
                       max_steps: int | None = MAX_STEPS) -> str:
     """The cells saved with both engines side by side, as Markdown: success, mean trials,
@@ -479,6 +520,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--curves", default="reports/figures/adp_cartpole_success.png",
                         help="learning-curve figure of the saved cells ('' for none)")
     parser.add_argument("--report", default="reports/adp_cartpole_table.md")
+    parser.add_argument("--plant", choices=("cartpole", "mjcf:cartpole"), default="cartpole",
+                        help="the twin the cells train on")
+    parser.add_argument("--twin", default="",
+                        help="a folder of the same cells on mjcf:cartpole: the report compares "
+                             "the two twins")
     parser.add_argument("--engine", choices=("torch", "casadi"), default="torch",
                         help="engine of adhdp, nshdp and grhdp (hdp-lambda runs on torch)")
     parser.add_argument("--max-steps", type=int, default=MAX_STEPS,
@@ -495,33 +541,44 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError:
         parser.error(f"--seeds: {args.seeds!r} is not a comma-separated list of integers")
     cells = [c for seed in seeds
-             for c in table_cells(args.runs, seed, args.max_steps or None, args.engine)
+             for c in table_cells(args.runs, seed, args.max_steps or None, args.engine,
+                                  args.plant)
              if c.algo in algos]
     if args.saved_only:
         cells = [c for c in cells if (Path(args.data) / f"{c.key()}.json").is_file()]
     rows = sweep(cells, out=args.data, n_jobs=args.jobs)
     budget = (f"within a budget of {args.max_steps} batched steps (runs still learning then are "
               "failures, counted as unfinished)" if args.max_steps else "with no step budget")
-    seed_opt = f"--seeds {','.join(map(str, seeds))}" if len(seeds) > 1 else f"--seed {seeds[0]}"
-    intro = (f"`python -m toolbox.experiments.adp_cartpole --runs {args.runs} {seed_opt} "
-             f"--engine {args.engine} --max-steps {args.max_steps}` (per-cell results in "
+    command = " ".join(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
+    intro = (f"`python -m toolbox.experiments.adp_cartpole {command}` ({args.runs} runs, seeds "
+             f"{', '.join(map(str, seeds))}, engine {args.engine}; per-cell results in "
              f"`{args.data}/`; the same cells as `toolbox sweep cartpole ...`). Success: one "
              f"trial of 1000 steps within 1000 trials, {budget}; binary +/-10 N. Mean, std and "
              "median over the successful runs. Engine: HDP(lambda) always runs on torch; wall "
              "time per cell as measured (several cells at a time on a shared 2-core machine).")
-    lines = ["# Cart-pole, analytic twin: the 100-run table (generated)", "", intro, ""]
-    if len(seeds) > 1:
+    twin = ("analytic vs MJCF twin" if args.twin
+            else {"cartpole": "analytic twin", "mjcf:cartpole": "MJCF twin"}[args.plant])
+    lines = [f"# Cart-pole, {twin}: the {args.runs}-run table (generated)", "", intro, ""]
+    if args.twin:
+        twin_cells = [c for c in table_cells(args.runs, seeds[0], args.max_steps or None,
+                                             args.engine, "mjcf:cartpole")
+                      if c.algo in algos and (Path(args.twin) / f"{c.key()}.json").is_file()]
+        twin_rows = sweep(twin_cells, out=args.twin, n_jobs=args.jobs)
+        where = (f"Analytic twin: `{args.data}/`; MJCF twin (`mjcf:cartpole`, the same "
+                 f"cells): `{args.twin}/`.")
+        lines += [where, "", twin_comparison(rows, twin_rows), ""]
+    elif len(seeds) > 1:
         lines += [("Pooled over the seeds: the interval is a BCa bootstrap of the mean over "
                    "every run that learned (scipy.stats.bootstrap, 10,000 resamples)."), "",
                   pooled_table(rows), ""]
     else:
         lines += [markdown_table(rows), ""]
-    comparison = engine_comparison(args.data, args.runs, args.seed, args.max_steps or None)
-    if args.engine != "torch" and len(comparison.splitlines()) > 2:
-        lines += ["## The same cells on both engines", "", comparison, ""]
+        comparison = engine_comparison(args.data, args.runs, args.seed, args.max_steps or None)
+        if args.engine != "torch" and len(comparison.splitlines()) > 2:
+            lines += ["## The same cells on both engines", "", comparison, ""]
     Path(args.report).write_text("\n".join(lines))
     print(f"wrote {args.report} ({len(rows)} cells)")
-    if args.curves and rows and len(seeds) == 1:
+    if args.curves and rows and len(seeds) == 1 and not args.twin:
         print(f"wrote {plot_success_curves(rows, args.curves)}")
     if args.figures:
         for algo in ("adhdp", "nshdp"):
