@@ -132,7 +132,8 @@ def test_spa_matches_dc_gain_of_g8(g8, order):
     gr = singular_perturbation(g8, order)
     assert _eval(gr, 0.0).item() == pytest.approx(1.0, abs=1e-12)
     hsv = hankel_singular_values(g8)
-    assert hsv[order] * (1 - 1e-9) <= hinf_error(g8, gr) <= 2 * hsv[order:].sum()
+    # at order 6 one state is removed and the bound 2 * sigma_7 is attained, to rounding
+    assert hsv[order] * (1 - 1e-9) <= hinf_error(g8, gr) <= 2 * hsv[order:].sum() * (1 + 1e-7)
 
 
 def test_spa_discrete_matches_gain_at_z1(discrete_g8):

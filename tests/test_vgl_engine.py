@@ -137,7 +137,7 @@ def test_unsupported_agents_are_refused():
 @pytest.mark.parametrize("args,match", [
     (["diffdrive", "--algo", "nsvgl"], "--engine casadi: --algo nsvgl is not supported"),
     (["mjcf:diffdrive", "--algo", "vgl"], "--engine casadi: plant mjcf:diffdrive is not"),
-    (["cartpole", "--algo", "adhdp"], "--engine does not apply to the HDP family"),
+    (["cartpole", "--algo", "hdp-lambda"], "--engine casadi does not apply to --algo hdp-lambda"),
 ])
 def test_cli_refuses_the_casadi_engine_where_it_does_not_apply(args, match, capsys):
     from toolbox.cli import main
