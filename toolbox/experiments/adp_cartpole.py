@@ -52,6 +52,17 @@ def balance_row(algo: str, noise: str = "none", *, runs: int = 100, seed: int = 
     return out
 
 
+def learned(row: dict[str, Any]) -> list[int]:
+    """The trial counts of a cell's runs that learned to balance.
+
+    Examples
+    --------
+    >>> learned({"trials": [3, 9, 4], "success": [True, False, True]})
+    [3, 4]
+    """
+    return [t for t, ok in zip(row["trials"], row["success"]) if ok]
+
+
 def markdown_table(rows: list[dict[str, Any]]) -> str:
     """Measured rows beside the published Si & Wang and GrHDP numbers, as Markdown.
 
@@ -71,7 +82,7 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
     lines = [header, "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         pub = PUBLISHED.get(r["noise"])
-        won = [t for t, ok in zip(r["trials"], r["success"]) if ok]
+        won = learned(r)
         mean = ("-" if r["mean_trials"] is None
                 else f"{r['mean_trials']:.1f} ({r['std_trials']:.1f})")
         median = f"{np.median(won):g}" if won else "-"
@@ -399,11 +410,9 @@ def pooled_table(rows: list[dict[str, Any]], *, seed: int = 0) -> str:
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for (noise, algo), cells in groups.items():
         cells = sorted(cells, key=lambda r: r["cell"]["seed"])
-        won = [t for r in cells for t, ok in zip(r["trials"], r["success"]) if ok]
+        won = [t for r in cells for t in learned(r)]
         runs = sum(len(r["trials"]) for r in cells)
-        per_seed = ", ".join(
-            f"{np.mean([t for t, ok in zip(r['trials'], r['success']) if ok]):.1f}"
-            if any(r["success"]) else "-" for r in cells)
+        per_seed = ", ".join(f"{np.mean(learned(r)):.1f}" if learned(r) else "-" for r in cells)
         if won:
             low, high = mean_trials_ci(won, seed=seed)
             mean = f"{np.mean(won):.1f} [{low:.1f}, {high:.1f}]"
@@ -441,7 +450,7 @@ def twin_comparison(rows: list[dict[str, Any]], twin_rows: list[dict[str, Any]])
         m = twins.get((a["algo"], a["noise"]))
         if m is None:
             continue
-        won = [[t for t, ok in zip(r["trials"], r["success"]) if ok] for r in (a, m)]
+        won = [learned(r) for r in (a, m)]
 
         def cell(r: dict[str, Any], w: list[int]) -> str:
             rate = 100 * len(w) / len(r["trials"])
