@@ -83,3 +83,9 @@ def test_the_mjcf_cells_are_found_under_the_table_keys():
     saved = {p.stem for p in Path("reports/data/adp_cartpole_mjcf").glob("*.json")}
     keys = {c.key() for c in table_cells(engine="casadi", plant="mjcf:cartpole")}
     assert saved and saved <= keys
+
+
+def test_a_twin_comparison_needs_the_analytic_plant(capsys):
+    with pytest.raises(SystemExit):
+        main(["--saved-only", "--plant", "mjcf:cartpole", "--twin", "reports/data/adp_cartpole_mjcf"])
+    assert "--twin" in capsys.readouterr().err

@@ -549,6 +549,9 @@ def main(argv: list[str] | None = None) -> int:
         seeds = [int(v) for v in args.seeds.split(",") if v.strip()] or [args.seed]
     except ValueError:
         parser.error(f"--seeds: {args.seeds!r} is not a comma-separated list of integers")
+    if args.twin and args.plant != "cartpole":
+        parser.error(f"--twin compares with the analytic twin; allowed with --plant cartpole, "
+                     f"got --plant {args.plant}")
     cells = [c for seed in seeds
              for c in table_cells(args.runs, seed, args.max_steps or None, args.engine,
                                   args.plant)
@@ -570,8 +573,9 @@ def main(argv: list[str] | None = None) -> int:
     lines = [f"# Cart-pole, {twin}: the {args.runs}-run table (generated)", "", intro, ""]
     if args.twin:
         twin_cells = [c for c in table_cells(args.runs, seeds[0], args.max_steps or None,
-                                             args.engine, "mjcf:cartpole")
-                      if c.algo in algos and (Path(args.twin) / f"{c.key()}.json").is_file()]
+                                             args.engine, "mjcf:cartpole") if c.algo in algos]
+        if args.saved_only:
+            twin_cells = [c for c in twin_cells if (Path(args.twin) / f"{c.key()}.json").is_file()]
         twin_rows = sweep(twin_cells, out=args.twin, n_jobs=args.jobs)
         where = (f"Analytic twin: `{args.data}/`; MJCF twin (`mjcf:cartpole`, the same "
                  f"cells): `{args.twin}/`.")
@@ -582,8 +586,9 @@ def main(argv: list[str] | None = None) -> int:
                   pooled_table(rows), ""]
     else:
         lines += [markdown_table(rows), ""]
-        comparison = engine_comparison(args.data, args.runs, args.seed, args.max_steps or None)
-        if args.engine != "torch" and len(comparison.splitlines()) > 2:
+        comparison = ("" if args.engine == "torch" else
+                      engine_comparison(args.data, args.runs, seeds[0], args.max_steps or None))
+        if len(comparison.splitlines()) > 2:
             lines += ["## The same cells on both engines", "", comparison, ""]
     Path(args.report).write_text("\n".join(lines))
     print(f"wrote {args.report} ({len(rows)} cells)")
