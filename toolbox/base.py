@@ -1,0 +1,85 @@
+"""Shared vocabulary of the toolbox: dtype, validation checks, JSON output.
+
+The bottom layer: it imports nothing from the toolbox, and every other module (library and
+command line alike) may import from it.
+
+Examples
+--------
+>>> import numpy as np
+>>> to_builtin({"a": np.float64(np.inf), "b": np.arange(2)})
+{'a': None, 'b': [0, 1]}
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from collections.abc import Mapping
+from typing import Any
+
+__all__ = ["emit_json", "refuse_options", "to_builtin"]
+
+
+def to_builtin(value: Any) -> Any:
+    """``value`` with numpy scalars and arrays as Python numbers and lists, ready for JSON.
+
+    Non-finite floats become ``None``; complex numbers become ``[real, imag]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> to_builtin((np.int64(3), 1 + 2j, float("nan")))
+    [3, [1.0, 2.0], None]
+    """
+    import numpy as np
+
+    if isinstance(value, dict):
+        return {str(k): to_builtin(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_builtin(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_builtin(value.tolist())
+    if isinstance(value, np.generic):
+        return to_builtin(value.item())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, complex):
+        return [to_builtin(value.real), to_builtin(value.imag)]
+    return value
+
+
+def emit_json(obj: Any) -> None:
+    """Print ``obj`` as one JSON object on stdout (through :func:`to_builtin`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> emit_json({"x": np.float32(0.5)})
+    {"x": 0.5}
+    """
+    print(json.dumps(to_builtin(obj), allow_nan=False))
+
+
+def refuse_options(args: argparse.Namespace, flags: Mapping[str, str], allowed: tuple[str, ...],
+                   where: str) -> None:
+    """Raise ``ValueError`` naming the first option given that ``where`` does not read.
+
+    ``flags`` maps each option's destination name to its flag; an option counts as given when
+    its value is neither ``None`` nor ``False``.
+
+    Examples
+    --------
+    >>> ns = argparse.Namespace(lam=None, net="tsrnf", runs=3)
+    >>> refuse_options(ns, {"lam": "--lambda", "net": "--net", "runs": "--runs"},
+    ...                ("lam", "runs"), "the HDP family")
+    Traceback (most recent call last):
+    ...
+    ValueError: --net does not apply to the HDP family; allowed here: --lambda, --runs
+    """
+    for dest, flag in flags.items():
+        value = getattr(args, dest, None)
+        if dest not in allowed and value not in (None, False):
+            names = [flags[a] for a in allowed if a in flags]
+            shown = ", ".join(names[:2]) + (", ..." if len(names) > 2 else "")
+            raise ValueError(f"{flag} does not apply to {where}; allowed here: {shown}")
