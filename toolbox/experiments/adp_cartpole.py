@@ -337,9 +337,6 @@ def plot_success_curves(rows: list[dict[str, Any]], path: str | Path) -> Path:
     ...     os.path.basename(plot_success_curves(rows, os.path.join(d, "c.png")))
     'c.png'
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     noises = [n for n in PUBLISHED if any(r["noise"] == n for r in rows)]

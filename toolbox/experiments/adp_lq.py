@@ -207,9 +207,6 @@ def plot_lq_check(results: list[dict[str, Any]], path: str | Path) -> Path:
     ...     os.path.basename(plot_lq_check([out], os.path.join(d, "lq.png")))
     'lq.png'
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharex=True)

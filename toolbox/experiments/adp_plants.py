@@ -325,9 +325,6 @@ def figures(results: dict[str, Any], folder: Path) -> list[Path]:
     >>> figures({}, Path(tempfile.mkdtemp()))
     []
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     folder.mkdir(parents=True, exist_ok=True)

@@ -11,9 +11,6 @@ import os
 import time
 from dataclasses import dataclass, field
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 

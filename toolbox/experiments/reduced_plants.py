@@ -39,9 +39,6 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import matplotlib
-
-matplotlib.use("Agg")
 import control
 import matplotlib.pyplot as plt
 import mujoco

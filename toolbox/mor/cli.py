@@ -110,9 +110,6 @@ def _reduce(args) -> int:
 
 
 def _plot(path: str, sys, sysr, grid, label: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
     from toolbox.mor.plots import step_comparison
 
     t = grid if grid is not None else np.linspace(0, 10, 2001)

@@ -3,8 +3,6 @@ Figs. 6-13).
 
 Examples
 --------
->>> import matplotlib
->>> matplotlib.use("Agg")
 >>> import torch
 >>> from toolbox.nets import make_net
 >>> from toolbox.nets.plots import plot_memberships, plot_theta
