@@ -15,10 +15,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["emit_json", "refuse_options", "to_builtin"]
+__all__ = ["available_memory", "check_memory", "emit_json", "refuse_options", "to_builtin"]
 
 
 def to_builtin(value: Any) -> Any:
@@ -83,3 +84,46 @@ def refuse_options(args: argparse.Namespace, flags: Mapping[str, str], allowed: 
             names = [flags[a] for a in allowed if a in flags]
             shown = ", ".join(names[:2]) + (", ..." if len(names) > 2 else "")
             raise ValueError(f"{flag} does not apply to {where}; allowed here: {shown}")
+
+
+def available_memory() -> int:
+    """Bytes of memory this machine can give a new allocation now (``psutil``'s ``available``).
+
+    Examples
+    --------
+    >>> available_memory() > 0
+    True
+    """
+    try:
+        import psutil
+    except ImportError:  # psutil comes with distributed; the page count is the fallback
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    return int(psutil.virtual_memory().available)
+
+
+def _size(nbytes: float) -> str:
+    for unit in ("B", "KB", "MB", "GB", "TB"):
+        if nbytes < 1000 or unit == "TB":
+            return f"{nbytes:.3g} {unit}"
+        nbytes /= 1000
+    raise AssertionError("unreachable")
+
+
+def check_memory(name: str, value: Any, nbytes: float, *, fraction: float = 0.8) -> None:
+    """Refuse ``name=value`` before allocating when its estimated ``nbytes`` cannot fit.
+
+    The limit is ``fraction`` of :func:`available_memory`; the message gives the estimate.
+
+    Examples
+    --------
+    >>> check_memory("runs", 10, 8e3)
+    >>> check_memory("runs", 10**12, 8e15)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: runs=1000000000000 needs about 8e+03 TB of memory (estimate); ...
+    """
+    limit = fraction * available_memory()
+    if nbytes > limit:
+        raise ValueError(f"{name}={value!r} needs about {_size(nbytes)} of memory (estimate); "
+                         f"{fraction:.0%} of the memory available now is {_size(limit)}; "
+                         f"lower {name}")
