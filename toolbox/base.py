@@ -17,9 +17,11 @@ import json
 import math
 import os
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["available_memory", "check_memory", "emit_json", "refuse_options", "to_builtin"]
+__all__ = ["Budget", "available_memory", "budget", "check_memory", "emit_json", "refuse_options",
+           "to_builtin"]  # and DTYPE, looked up on first use (module ``__getattr__``)
 
 
 def to_builtin(value: Any) -> Any:
@@ -127,3 +129,79 @@ def check_memory(name: str, value: Any, nbytes: float, *, fraction: float = 0.8)
         raise ValueError(f"{name}={value!r} needs about {_size(nbytes)} of memory (estimate); "
                          f"{fraction:.0%} of the memory available now is {_size(limit)}; "
                          f"lower {name}")
+
+
+def __getattr__(name: str) -> Any:
+    """``DTYPE``, the floating type of every torch tensor of the toolbox (``torch.float64``).
+
+    Looked up on first use, so that importing this module does not import torch.
+
+    Examples
+    --------
+    >>> from toolbox.base import DTYPE
+    >>> DTYPE
+    torch.float64
+    """
+    if name == "DTYPE":
+        import torch
+
+        return torch.float64
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+#: the environment variable that asks for tiny budgets (the tests and notebooks set it)
+FAST_VARIABLE = "TOOLBOX_FAST"
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How much work a run may do: the full budget, or the tiny one that the tests run.
+
+    Parameters
+    ----------
+    fast : tiny budgets (every number a run prints then means nothing).
+
+    Examples
+    --------
+    >>> Budget(fast=True).pick(full=12000, fast=3)
+    3
+    """
+
+    fast: bool = False
+
+    def pick(self, *, full: Any, fast: Any) -> Any:
+        """``fast`` under the tiny budget, ``full`` otherwise.
+
+        Examples
+        --------
+        >>> Budget(fast=False).pick(full=100, fast=2)
+        100
+        """
+        return fast if self.fast else full
+
+
+def budget(fast: bool | None = None, *, environ: Mapping[str, str] = os.environ) -> Budget:
+    """The budget of this process: ``fast`` when given, else from ``TOOLBOX_FAST``.
+
+    The one reader of the variable (in ``environ``): unset, ``""`` or ``"0"`` mean the full
+    budget, ``"1"`` the tiny one; any other value is refused.
+
+    Examples
+    --------
+    >>> budget(fast=True)
+    Budget(fast=True)
+    >>> budget(environ={"TOOLBOX_FAST": "1"}).pick(full=1000, fast=10)
+    10
+    >>> budget(environ={"TOOLBOX_FAST": "yes"})
+    Traceback (most recent call last):
+    ...
+    ValueError: TOOLBOX_FAST='yes' is not understood; allowed: unset, '', '0' (full budgets) or \
+'1' (tiny budgets)
+    """
+    if fast is not None:
+        return Budget(fast=bool(fast))
+    value = environ.get(FAST_VARIABLE, "")
+    if value not in ("", "0", "1"):
+        raise ValueError(f"{FAST_VARIABLE}={value!r} is not understood; allowed: unset, '', '0' "
+                         "(full budgets) or '1' (tiny budgets)")
+    return Budget(fast=value == "1")
