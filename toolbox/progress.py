@@ -1,26 +1,104 @@
-"""Progress bars that show on a terminal and stay quiet otherwise."""
+"""Progress bars a person can read: done/total, an ETA and a one-line summary, on stderr only.
+
+A bar is drawn when stderr is a terminal or a Jupyter kernel's stream (as plain text: no
+ipywidgets needed, so no ``TqdmWarning``), and nothing at all otherwise (pipes, CI, files).
+"""
 
 from __future__ import annotations
 
 import sys
-from collections.abc import Iterable, Iterator
+import time
+from collections.abc import Callable, Iterable, Iterator
 from typing import TypeVar
 
-from tqdm.auto import tqdm
+from tqdm.std import tqdm
 
 T = TypeVar("T")
 
+_REFRESH_S = 0.2
 
-def progress(iterable: Iterable[T], *, desc: str = "", total: int | None = None,
-             enabled: bool | None = None) -> Iterator[T]:
-    """Wrap ``iterable`` in a tqdm bar drawn on stderr only when stderr is a terminal.
+
+def interactive(stream=None) -> bool:
+    """Whether ``stream`` (default ``sys.stderr``) is read by a person: a terminal or Jupyter.
 
     Examples
     --------
-    >>> sum(progress(range(3), desc="demo"))
+    >>> import io
+    >>> interactive(io.StringIO())
+    False
+    """
+    stream = sys.stderr if stream is None else stream
+    if type(stream).__module__.startswith("ipykernel"):
+        return True
+    isatty = getattr(stream, "isatty", None)
+    return bool(isatty and isatty())
+
+
+def progress(iterable: Iterable[T], *, desc: str = "", total: int | None = None,
+             unit: str = "it", count: Callable[[], int] | None = None,
+             postfix: Callable[[], str] | None = None,
+             enabled: bool | None = None) -> Iterator[T]:
+    """Iterate over ``iterable`` with a progress bar on stderr and a summary line at the end.
+
+    Parameters
+    ----------
+    iterable : the work, one item per step.
+    desc : what is being done, e.g. ``"train cartpole"``.
+    total : how many ``unit`` make the whole job (default ``len(iterable)`` where it has one);
+        shown as done/total with an ETA.
+    unit : what is counted: ``"run"``, ``"trial"``, ``"iteration"``, ``"merge"``...
+    count : when given, the number of ``unit`` done so far (read after each step) instead of one
+        per item, e.g. the runs finished while the loop advances in steps.
+    postfix : a short status after the bar (read after each step), e.g. ``"2/3 runs finished"``;
+        it also ends the summary line.
+    enabled : draw it (default: when :func:`interactive`).
+
+    Returns
+    -------
+    An iterator over the items of ``iterable``.
+
+    Examples
+    --------
+    >>> sum(progress(range(3), desc="demo", unit="merge"))
     3
+    >>> import io, contextlib
+    >>> err = io.StringIO()
+    >>> with contextlib.redirect_stderr(err):
+    ...     items = list(progress(range(4), desc="demo", unit="run", enabled=True,
+    ...                           postfix=lambda: "all done"))
+    >>> err.getvalue().splitlines()[-1].split(" in ")[0]
+    'demo: 4/4 runs'
     """
     if enabled is None:
-        enabled = sys.stderr.isatty()
-    return iter(tqdm(iterable, desc=desc, total=total, disable=not enabled, file=sys.stderr,
-                     leave=False))
+        enabled = interactive()
+    if not enabled:
+        return iter(iterable)
+    if total is None and hasattr(iterable, "__len__"):
+        total = len(iterable)  # type: ignore[arg-type]
+    return _bar(iterable, desc, total, unit, count, postfix)
+
+
+def _bar(iterable: Iterable[T], desc: str, total: int | None, unit: str,
+         count: Callable[[], int] | None, postfix: Callable[[], str] | None) -> Iterator[T]:
+    units = unit if unit.endswith("s") else f"{unit}s"
+    bar = tqdm(desc=desc, total=total, unit=f" {units}", file=sys.stderr, leave=False,
+               mininterval=_REFRESH_S, dynamic_ncols=True)
+    start = last = time.perf_counter()
+    items = 0
+    try:
+        for item in iterable:
+            items += 1
+            yield item
+            now = time.perf_counter()
+            if now - last >= _REFRESH_S:
+                last = now
+                if postfix is not None:
+                    bar.set_postfix_str(postfix(), refresh=False)
+                bar.update((count() if count is not None else items) - bar.n)
+    finally:
+        bar.close()
+        done = count() if count is not None else items
+        of = f"/{total}" if total is not None else ""
+        tail = f", {postfix()}" if postfix is not None else ""
+        print(f"{desc}: {done}{of} {units} in {time.perf_counter() - start:.1f} s{tail}",
+              file=sys.stderr, flush=True)

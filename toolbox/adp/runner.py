@@ -135,7 +135,10 @@ def train(agent: Any, task: Any, *, runs: int, seed: int, noise: Noise | None = 
     last: dict[str, np.ndarray] = {}
     obs = noise.observe(task.observe(x), gen)
     steps = 0
-    for steps in progress(itertools.count(1), desc=f"train {task.name}", enabled=progress_bar):
+    for steps in progress(itertools.count(1), desc=f"train {task.name}", unit="step",
+                          total=min(max_steps or max_trials * length, max_trials * length),
+                          postfix=lambda: f"{runs - int(active.sum())}/{runs} runs finished, "  # noqa: B023
+                          f"trial {int(trials.max())}/{max_trials}", enabled=progress_bar):  # noqa: B023
         with torch.no_grad():
             u = noise.explore_action(agent.act(obs), gen)
             x_next = task.step(x, noise.actuate(task.command(u), gen))

@@ -221,7 +221,7 @@ def reduce_all(sys: control.StateSpace, order: int, methods: Sequence[str] = MET
         return hier[method, numerator]
 
     out = {}
-    for name in progress(methods, desc="reduce", enabled=progress_bar):
+    for name in progress(methods, desc="reduce", unit="method", enabled=progress_bar):
         if name in ("bt", "spa", "hankel", "irka"):
             red = reduce_model(sys, order, method=name,
                                **({"seed": seed} if name == "irka" else {}))
@@ -258,7 +258,7 @@ def sweep(sys: control.StateSpace, orders: Sequence[int], methods: Sequence[str]
     hsv = metrics.hankel_singular_values(sys)
     hier: dict = {}
     rows, models = [], {}
-    for order in progress(list(orders), desc="orders", enabled=progress_bar):
+    for order in progress(list(orders), desc="orders", unit="order", enabled=progress_bar):
         models[order] = {}
         for name in methods:
             t0 = time.perf_counter()
@@ -913,7 +913,7 @@ def run_building(out_dir: str = "reports/figures", *, fast: bool = False, seed: 
              "|---|---|---|---|---|---|---|---|"]
     numbers = {}
     fig, (av, au) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
-    for s in progress(designs, desc="building LQR", enabled=progress_bar):
+    for s in progress(designs, desc="building LQR", unit="design", enabled=progress_bar):
         label = "open loop" if s is None else s.name
         entry, run = _suppressor_entry(g, s, seconds)
         for where in ("full_linear", "mujoco"):

@@ -149,7 +149,7 @@ hdp-lambda, adhdp, nshdp
     t0 = time.perf_counter()
     curves = [run_once(maze, algo, episodes, config, rng)
               for rng in progress(np.random.default_rng(seed).spawn(runs), desc=algo,
-                                  total=runs, enabled=progress_bar)]
+                                  total=runs, unit="run", enabled=progress_bar)]
     q = np.stack([c.preferences for c in curves])
     return TrainResult(algo=algo, steps=np.stack([c.steps for c in curves]),
                        returns=np.stack([c.returns for c in curves]),

@@ -117,7 +117,7 @@ def compare(sys: control.StateSpace | control.TransferFunction, orders: Sequence
         return hier["euclid"]
 
     jobs = [(m, r) for r in orders for m in methods]
-    for method, order in progress(jobs, desc="compare", enabled=progress_bar):
+    for method, order in progress(jobs, desc="compare", unit="reduction", enabled=progress_bar):
         t0 = time.perf_counter()
         if method in _BASE:
             kwargs = {"seed": seed} if method == "irka" else {}

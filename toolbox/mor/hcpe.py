@@ -35,7 +35,7 @@ import scipy.cluster.hierarchy as sch
 
 from toolbox.mor import numerators as nums
 from toolbox.mor.centres import CENTRES, cluster_centre
-from toolbox.mor.modal import REPEAT_RTOL, PoleSet, model_from
+from toolbox.mor.modal import REPEAT_RTOL, FitData, PoleSet, model_from, units_of
 from toolbox.mor.system import PreparedSystem, as_statespace, prepare
 from toolbox.progress import progress
 
@@ -300,7 +300,12 @@ class HCPEResult:
         return self._descend(min(above, key=lambda lv: lv.order), order)
 
     def model(self, order: int) -> control.StateSpace:
-        """Reduced ``StateSpace`` of the given order.
+        """Reduced ``StateSpace`` of the given order: exactly ``order`` states.
+
+        With several inputs and outputs the level's poles are kept and the model is
+        realised with rank-one residues (:func:`toolbox.mor.modal.rank_one_fit`), so its
+        state count is the level's order; :attr:`mse` is the search's score, a numerator
+        per channel over the common denominator (a lower bound for that model's MSE).
 
         Examples
         --------
@@ -312,11 +317,35 @@ class HCPEResult:
         return self.model_of(self.level(order))
 
     def model_of(self, lv: Level) -> control.StateSpace:
-        """Reduced ``StateSpace`` of a recorded level."""
+        """Reduced ``StateSpace`` of a recorded level (``lv.order`` states)."""
         p, m = self.prep.y.shape[1:]
-        poles = PoleSet.from_units(lv.centres)
-        return model_from(poles, lv.theta.reshape(-1, p, m), lv.d, self.prep.kept_ss,
-                          self.prep.ss)
+        return self._realise(PoleSet.from_units(lv.centres), lv.theta.reshape(-1, p, m), lv.d)
+
+    def exact_order(self, model: control.StateSpace) -> control.StateSpace:
+        """Re-realise a model of :meth:`PoleSet.realise` (one modal block per input) with
+        one state per pole, as :meth:`model` does; single-input or single-output models
+        are returned as they are."""
+        p, m = self.prep.y.shape[1:]
+        if p == 1 or m == 1:
+            return model
+        poles = PoleSet.from_units(units_of(model, self.kept_poles, m))
+        theta, d = nums.least_squares(poles.basis(self.prep.t), self._ev.target,
+                                      feedthrough=self._ev.feedthrough)
+        return self._realise(poles, theta.reshape(-1, p, m), d, with_ls=False)
+
+    def _realise(self, poles: PoleSet, theta: np.ndarray, d: np.ndarray, *,
+                 with_ls: bool = True) -> control.StateSpace:
+        p, m = theta.shape[1:]
+        fit = extra = None
+        if p > 1 and m > 1:
+            fit = FitData(self.prep.t, self._ev.target.y.reshape(-1, p, m),
+                          self._ev.feedthrough)
+            extra = ()
+            if with_ls and self._ev.numerator != "ls":
+                ls, _ = nums.least_squares(poles.basis(self.prep.t), self._ev.target)
+                extra = (ls.reshape(-1, p, m),)
+        return model_from(poles, theta, d, self.prep.kept_ss, self.prep.ss, fit=fit,
+                          extra_starts=extra or ())
 
     @property
     def linkage(self) -> np.ndarray:
@@ -351,8 +380,7 @@ class HCPEResult:
         Phi, _ = self._ev.basis(poles)
         res = nums.genetic(Phi, self._ev.target, lv.theta, init=init, seed=seed, **options)
         p, m = self.prep.y.shape[1:]
-        return (model_from(poles, res.theta.reshape(-1, p, m), res.d, self.prep.kept_ss,
-                           self.prep.ss), res)
+        return self._realise(poles, res.theta.reshape(-1, p, m), res.d), res
 
     # -- internals ------------------------------------------------------------------
     def _descend(self, lv: Level, order: int) -> Level:
@@ -521,7 +549,10 @@ def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "idm
                                  np.array([c.centre for c in clusters]), mse, theta, d, (), 0)]
     top = 0.0
     centre_cache: dict[tuple[int, int], complex] = {}
-    for _ in progress(range(2 * len(clusters)), desc=f"{method}-{numerator}",
+    for _ in progress(range(2 * len(clusters)), desc=f"{method}-{numerator}", unit="order",
+                      total=levels[0].order - min_order,
+                      count=lambda: levels[0].order - levels[-1].order,
+                      postfix=lambda: f"{sum(v.candidates for v in levels)} candidate merges",
                       enabled=progress_bar):
         order = order_of(clusters)
         pairs = [(i, j) for i in range(len(clusters)) for j in range(i + 1, len(clusters))

@@ -81,7 +81,7 @@ def lqr_rollout(plant: str, x0: np.ndarray, seconds: float) -> Rollout:
     lo, hi = model.actuator_ctrlrange.T
     steps = round(seconds / h)
     states, inputs, cost, saturated = [x0.copy()], [], 0.0, 0
-    for _ in progress(range(steps), desc=f"{plant} LQR"):
+    for _ in progress(range(steps), desc=f"{plant} LQR", unit="step"):
         x = np.r_[data.qpos, data.qvel]
         u = -gain @ x
         saturated += int(np.any((u < lo) | (u > hi)))

@@ -25,10 +25,10 @@ import numpy as np
 import torch
 
 from toolbox.adp.common import check_fraction, check_positive
+from toolbox.base import DTYPE
 from toolbox.nets import KINDS, make_net
 from toolbox.progress import progress
 
-DTYPE = torch.float64
 #: a weight larger than this in magnitude counts as divergence
 EXPLODED = 1e6
 #: an iteration whose mean squared error exceeds this counts as divergence
@@ -678,7 +678,7 @@ def train(agent: Agent, iterations: int, *, seed: int = 0, show: bool | None = N
     start = time.perf_counter()
     base = agent.iterations_done
     for it in progress(range(iterations), desc=f"{type(agent).__name__}", total=iterations,
-                       enabled=show):
+                       unit="iteration", enabled=show):
         x0 = task.reset(agent.runs, config.batch, gen)
         rate = agent.active.to(DTYPE)
         log = agent.iteration(x0, rate)

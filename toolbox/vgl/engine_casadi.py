@@ -778,7 +778,7 @@ def train(agent: Any, iterations: int, *, seed: int = 0, show: bool | None = Non
     first = last = None
     base = agent.iterations_done
     for it in progress(range(iterations), desc=f"{type(agent).__name__} (casadi)",
-                       total=iterations, enabled=show):
+                       total=iterations, unit="iteration", enabled=show):
         x0 = task.reset(R, config.batch, gen).numpy()
         dist = getattr(task, "disturbance", None)
         dist = np.zeros((R, m)) if dist is None else dist.numpy().reshape(R, m)
