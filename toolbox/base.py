@@ -16,11 +16,12 @@ import argparse
 import json
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Budget", "available_memory", "budget", "check_memory", "emit_json", "refuse_options",
+__all__ = ["Budget", "Interrupted", "NotWritten", "available_memory", "budget", "check_memory",
+           "check_output_file", "check_output_folder", "count", "emit_json", "refuse_options",
            "to_builtin"]  # and DTYPE, looked up on first use (module ``__getattr__``)
 
 
@@ -205,3 +206,111 @@ def budget(fast: bool | None = None, *, environ: Mapping[str, str] = os.environ)
         raise ValueError(f"{FAST_VARIABLE}={value!r} is not understood; allowed: unset, '', '0' "
                          "(full budgets) or '1' (tiny budgets)")
     return Budget(fast=value == "1")
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C ended a run after its summary was printed; the message says what was kept."""
+
+
+class NotWritten(RuntimeError):
+    """The work is done and its summary printed, but its results could not be written."""
+
+
+def count(text: str) -> int:
+    """An ``argparse`` type: a whole number, also written like ``1e6``.
+
+    Examples
+    --------
+    >>> count("12"), count("1e3")
+    (12, 1000)
+    >>> count("2.5")
+    Traceback (most recent call last):
+    ...
+    argparse.ArgumentTypeError: '2.5' is not a whole number
+    """
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not (math.isfinite(value) and value.is_integer()):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number")
+    return int(value)
+
+
+def _writable_ancestor(path: str, flag: str, *, create: bool) -> None:
+    parent = os.path.dirname(os.path.abspath(path))
+    if not create and not os.path.isdir(parent):
+        what = "a file" if os.path.exists(parent) else "missing"
+        raise ValueError(f"{flag} {path}: its folder {parent} is {what}; give a path in an "
+                         "existing folder")
+    while not os.path.exists(parent):
+        parent = os.path.dirname(parent)
+    if not os.path.isdir(parent):
+        raise ValueError(f"{flag} {path}: {parent} is a file, so nothing can be written under it")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag} {path}: {parent} is not writable (read-only or no permission); "
+                         "give a folder you can write to")
+
+
+def check_output_file(path: str, flag: str, *, overwrite: bool = False,
+                      suffixes: Collection[str] = ()) -> None:
+    """Refuse an output file before any work starts: one that exists (unless ``overwrite``), a
+    folder, a name without one of ``suffixes``, or a parent folder that is missing or read-only.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> d = tempfile.mkdtemp()
+    >>> check_output_file(os.path.join(d, "fig.png"), "--plot", suffixes=("png", "pdf"))
+    >>> check_output_file(os.path.join(d, "fig"), "--plot", suffixes=("png", "pdf"))
+    ... # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: --plot .../fig has no file extension; allowed: .png, .pdf
+    >>> check_output_file(os.path.join(d, "no", "fig.png"), "--plot")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: --plot .../no/fig.png: its folder .../no is missing; give a path in an ...
+    """
+    if os.path.isdir(path):
+        raise ValueError(f"{flag} {path} is a folder; give a file name")
+    if suffixes:
+        ext = os.path.splitext(path)[1].lstrip(".").lower()
+        allowed = ", ".join(f".{s}" for s in suffixes)
+        if not ext:
+            raise ValueError(f"{flag} {path} has no file extension; allowed: {allowed}")
+        if ext not in suffixes:
+            raise ValueError(f"{flag} {path}: .{ext} is not a known format; allowed: {allowed}")
+    if os.path.exists(path) and not overwrite:
+        raise ValueError(f"{flag} {path} exists already; pass --overwrite to replace it, or give "
+                         "another name")
+    _writable_ancestor(path, flag, create=False)
+
+
+def check_output_folder(path: str, flag: str) -> None:
+    """Refuse an output folder before any work starts: a file, or a place that cannot be written
+    (missing folders above it are created later, under the nearest one that exists).
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> d = tempfile.mkdtemp()
+    >>> check_output_folder(os.path.join(d, "a", "b"), "--out")
+    >>> open(os.path.join(d, "f"), "w").close()
+    >>> check_output_folder(os.path.join(d, "f", "b"), "--out")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: --out .../f/b: .../f is a file, so nothing can be written under it
+    """
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise ValueError(f"{flag} {path} is a file; give a folder")
+    if os.path.isdir(path):
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise ValueError(f"{flag} {path} is not writable (read-only or no permission); give "
+                             "a folder you can write to")
+        return
+    _writable_ancestor(path, flag, create=True)
