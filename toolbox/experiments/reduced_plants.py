@@ -292,8 +292,23 @@ def per_output_mse(full: control.StateSpace, models: dict[str, control.StateSpac
     return {k: np.mean((resp(m)[:, :, 0] - y0) ** 2, axis=0) for k, m in models.items()}
 
 
-def _mse_table(values: dict[str, np.ndarray], outputs: Sequence[str],
-               reference: np.ndarray | None = None) -> str:
+def mse_table(values: dict[str, np.ndarray], outputs: Sequence[str],
+              reference: np.ndarray | None = None) -> str:
+    """Markdown table of per-output MSEs (rows: methods; columns: ``outputs``).
+
+    Parameters
+    ----------
+    values : ``{method: (q,) MSE per output}``, e.g. from :func:`per_output_mse`.
+    outputs : the ``q`` output names.
+    reference : the mean square of the full model's response per output, shown as a first row.
+
+    Examples
+    --------
+    >>> print(mse_table({"bt": np.array([1e-3, 2e-4])}, ["x", "theta"]))
+    | method | x | theta |
+    |---|---|---|
+    | bt | 1.000e-03 | 2.000e-04 |
+    """
     head = "| method | " + " | ".join(outputs) + " |"
     lines = [head, "|---|" + "---|" * len(outputs)]
     if reference is not None:
@@ -303,7 +318,17 @@ def _mse_table(values: dict[str, np.ndarray], outputs: Sequence[str],
     return "\n".join(lines)
 
 
-def _poles_table(open_poles: np.ndarray, closed_poles: np.ndarray) -> str:
+def poles_table(open_poles: np.ndarray, closed_poles: np.ndarray) -> str:
+    """Markdown table of the open- and closed-loop poles side by side, each sorted.
+
+    Examples
+    --------
+    >>> print(poles_table(np.array([1.0, -2.0]), np.array([-1.0 + 1j, -1.0 - 1j])))
+    | # | open loop | closed loop (LQR) |
+    |---|---|---|
+    | 1 | -2.0000 | -1.0000 - 1.0000j |
+    | 2 | 1.0000 | -1.0000 + 1.0000j |
+    """
     o, c = np.sort_complex(open_poles), np.sort_complex(closed_poles)
     lines = ["| # | open loop | closed loop (LQR) |", "|---|---|---|"]
     fmt = lambda p: f"{p.real:.4f}" + (f" {'+' if p.imag > 0 else '-'} {abs(p.imag):.4f}j"
@@ -478,7 +503,7 @@ def run_pendulum(out_dir: str = "reports/figures", *, fast: bool = False, seed: 
     # 1-2: poles and the closed loop.
     pl = pendulum_loop()
     outputs = list(pl.loop.output_labels)
-    res.tables["pendulum_poles"] = _poles_table(pl.plant.poles(), pl.design.poles)
+    res.tables["pendulum_poles"] = poles_table(pl.plant.poles(), pl.design.poles)
     res.numbers["pendulum_open_loop_poles"] = np.sort_complex(pl.plant.poles())
     res.numbers["pendulum_closed_loop_poles"] = np.sort_complex(pl.design.poles)
     res.numbers["pendulum_lqr_gain"] = pl.gain
@@ -506,7 +531,7 @@ def run_pendulum(out_dir: str = "reports/figures", *, fast: bool = False, seed: 
     y_full = step_response(*_matrices(pl.loop), t)[:, :, 0]
     res.numbers["pendulum_step_mse_per_output"] = mse
     res.numbers["pendulum_step_mean_square"] = np.mean(y_full ** 2, axis=0)
-    res.tables["pendulum_step_mse"] = _mse_table(mse, outputs, np.mean(y_full ** 2, axis=0))
+    res.tables["pendulum_step_mse"] = mse_table(mse, outputs, np.mean(y_full ** 2, axis=0))
     shown = {k: models[k] for k in ("hcpe-pade", "hcpe-ga", "hcpe-ls-refine", "bt", "spa")
              if k in models}
     _save(plots.step_comparison(pl.loop, shown, t, output_names=names), out_dir,
@@ -523,7 +548,7 @@ def run_pendulum(out_dir: str = "reports/figures", *, fast: bool = False, seed: 
     res.numbers["pendulum_impulse_mse_per_output"] = imp
     y_imp = scale * impulse_response(*_matrices(pl.loop)[:3], t)[:, :, 0]
     res.numbers["pendulum_impulse_mean_square"] = np.mean(y_imp ** 2, axis=0)
-    res.tables["pendulum_impulse_mse"] = _mse_table(imp, outputs, np.mean(y_imp ** 2, axis=0))
+    res.tables["pendulum_impulse_mse"] = mse_table(imp, outputs, np.mean(y_imp ** 2, axis=0))
     curves = {"full (8)": (t, y_imp), "MuJoCo": (kick.t, kick.y)}
     curves.update({k: (t, scale * impulse_response(*_matrices(m)[:3], t)[:, :, 0])
                    for k, m in shown.items()})
@@ -540,7 +565,7 @@ def run_pendulum(out_dir: str = "reports/figures", *, fast: bool = False, seed: 
                                            "stable": lqr.is_stable(pl_heavy.loop),
                                            "step_mse_per_output": mass}
     y_heavy = step_response(*_matrices(pl_heavy.loop), t)[:, :, 0]
-    res.tables["pendulum_mass_change_mse"] = _mse_table(mass, outputs,
+    res.tables["pendulum_mass_change_mse"] = mse_table(mass, outputs,
                                                         np.mean(y_heavy ** 2, axis=0))
     _save(plots.step_comparison(pl_heavy.loop, {"old full (8)": pl.loop, **shown}, t,
                                 output_names=names), out_dir, "pendulum_mass_change.png", res)
