@@ -13,9 +13,9 @@ from typing import Any
 
 import torch
 
+from toolbox.base import DTYPE
 from toolbox.nets import BatchedMLP, Params, Quadratic
 
-DTYPE = torch.float64
 #: a weight larger than this in magnitude counts as divergence
 EXPLODED = 1e6
 

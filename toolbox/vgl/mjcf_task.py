@@ -20,8 +20,9 @@ import mujoco
 import numpy as np
 import torch
 
+from toolbox.base import DTYPE
 from toolbox.sim.loading import load_model
-from toolbox.vgl.tasks import DTYPE, RobotTracking
+from toolbox.vgl.robot_task import RobotTracking
 
 #: MuJoCo steps to let the wheels settle onto their contacts before a trajectory
 SETTLE_STEPS = 200
