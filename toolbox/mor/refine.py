@@ -2,21 +2,43 @@
 
 For fixed poles the step-MSE-optimal numerator is a linear least-squares problem
 (:func:`toolbox.mor.numerators.least_squares`), so the MSE is a function of the poles alone.
-Starting from the HC-PE clustering result, this module minimises that function over the poles
-with scipy's trust-region least squares. Stability is kept by the parametrisation: a real pole
-is ``-exp(a)``, a complex pair ``-exp(a) +/- j exp(b)``. The kinds of poles (real or pair)
-stay as the clustering left them, and kept imaginary-axis poles are not touched. The result
-is returned only if it improves on the start, so refinement can never make a model worse.
+This module minimises that function over the poles with scipy's bounded trust-region least
+squares, under three safeguards:
+
+* **Stable, with a margin.** A real pole is ``-exp(a)``, a complex pair ``-exp(a) +/- j exp(b)``,
+  and ``a`` is bounded below so that no pole decays slower than ``MARGIN`` times the
+  original's slowest stable pole. A pole cannot drift towards the origin, where on a finite
+  grid it would act as an integrator and buy a small MSE with a wild DC gain.
+* **DC gain kept.** The numerator is fitted with the steady-state gain of the original fixed
+  (an equality constraint, eliminated exactly), so every refined model has the original's
+  ``G(0)``; a start returned as it is reports its own DC change.
+* **Monotone, never worse than BT or SPA.** Refinement runs from several starts, the HC-PE
+  level's poles and the poles of balanced truncation and singular perturbation of the same
+  order; the starts themselves (the HC-PE least-squares model, the BT and SPA models) stay in
+  the running, and the candidate with the smallest step MSE on the clustering grid is
+  returned. So the result is never worse than its HC-PE start, BT or SPA, by construction.
+
+The kinds of poles (real or pair) stay as each start has them, and kept imaginary-axis poles
+are not touched.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
+import control
 import numpy as np
-import scipy.linalg as sla
 from scipy.optimize import least_squares as _trust_region
 
+from toolbox.mor import baselines
 from toolbox.mor import numerators as nums
 from toolbox.mor.modal import PoleSet, model_from
+from toolbox.mor.timedomain import is_axis, step_response
+
+#: No refined pole decays slower than MARGIN times the original's slowest stable pole.
+MARGIN = 0.2
+#: Starts tried by :func:`refine_best`, in order (ties keep the earlier one).
+STARTS = ("hcpe", "bt", "spa")
 
 
 def _to_params(units: np.ndarray) -> np.ndarray:
@@ -40,9 +62,64 @@ def _from_params(x: np.ndarray, is_pair: np.ndarray) -> np.ndarray:
     return np.array(units)
 
 
+def _basis(units: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Step-response columns of distinct poles and each column's DC gain (``-1/p``)."""
+    cols, dc = [], []
+    for p in units:
+        phi = np.expm1(p * t) / p
+        g = -1.0 / p
+        if p.imag == 0:
+            cols.append(phi.real[:, None])
+            dc.append([g.real])
+        else:
+            cols.append(np.column_stack([phi.real, phi.imag]))
+            dc.append([g.real, g.imag])
+    return np.hstack(cols), np.concatenate(dc)
+
+
+def constrained_fit(Phi: np.ndarray, a: np.ndarray, target: nums.FitTarget, *,
+                    feedthrough: bool = False, dc: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares numerator ``(theta, d)``, with the DC gain fixed when ``dc`` is given.
+
+    The step response is ``Phi @ theta + d``; its steady state is ``a @ theta + d``. With
+    ``dc`` (shape ``(q,)``), ``a @ theta + d = dc`` is imposed exactly by eliminating one
+    unknown: ``d`` when the feedthrough is free, else the parameter with the largest ``|a_k|``.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 5, 51)
+    >>> Phi, a = _basis(np.array([-1.0 + 0j]), t)
+    >>> tgt = nums.FitTarget(y=2 * Phi + 0.01, d=np.zeros(1))
+    >>> th, d = constrained_fit(Phi, a, tgt, dc=np.array([2.0]))
+    >>> round(float(a @ th[:, 0]), 12)
+    2.0
+    """
+    if dc is None:
+        return nums.least_squares(Phi, target, feedthrough=feedthrough)
+    y = target.y
+    if feedthrough:
+        theta = nums._lstsq(Phi - a[None, :], y - dc[None, :])
+        return theta, dc - a @ theta
+    d = target.d
+    rhs = dc - d
+    k = int(np.argmax(np.abs(a)))
+    rest = np.delete(np.arange(a.size), k)
+    y0 = y - d[None, :] - np.outer(Phi[:, k], rhs / a[k])
+    theta = np.empty((a.size, y.shape[1]))
+    if rest.size:
+        M = Phi[:, rest] - np.outer(Phi[:, k], a[rest] / a[k])
+        theta[rest] = nums._lstsq(M, y0)
+        theta[k] = (rhs - a[rest] @ theta[rest]) / a[k]
+    else:
+        theta[k] = rhs / a[k]
+    return theta, d.copy()
+
+
 def refine_poles(units: np.ndarray, t: np.ndarray, target: nums.FitTarget, *,
-                 feedthrough: bool = False, max_nfev: int = 400
-                 ) -> tuple[np.ndarray, float, float]:
+                 feedthrough: bool = False, max_nfev: int = 400, dc: np.ndarray | None = None,
+                 slowest: float | None = None, fastest: float | None = None,
+                 margin: float = MARGIN) -> tuple[np.ndarray, float, float]:
     """Minimise the LS step MSE over the reduced poles, starting at ``units``.
 
     Parameters
@@ -57,11 +134,20 @@ def refine_poles(units: np.ndarray, t: np.ndarray, target: nums.FitTarget, *,
         Fit the direct term as well.
     max_nfev : int
         Budget of function evaluations for the trust-region solver.
+    dc : np.ndarray, optional
+        Steady-state value of the target per channel; when given, every fit keeps it.
+    slowest, fastest : float, optional
+        Decay rates ``-Re p`` of the original's slowest and fastest stable poles. No pole
+        may decay slower than ``margin * slowest`` nor faster than ``10 * fastest``
+        (default: three decades around the start).
+    margin : float
+        See ``slowest``; in (0, 1].
 
     Returns
     -------
     units, mse_start, mse_end : np.ndarray, float, float
-        The refined poles (or the start, if nothing better was found) and both MSEs.
+        The refined poles (or the start, if nothing better was found) and both MSEs
+        (the start's MSE with the same constraint).
 
     Examples
     --------
@@ -72,80 +158,158 @@ def refine_poles(units: np.ndarray, t: np.ndarray, target: nums.FitTarget, *,
     >>> round(float(u[0].real), 6), bool(m1 < 1e-20 < m0)
     (-2.0, True)
     """
+    if not 0 < margin <= 1:
+        raise ValueError(f"margin must be in (0, 1], got {margin!r}")
     units = np.asarray(units, dtype=complex)
     is_pair = units.imag != 0
-    N, q = target.y.shape
-    y = target.y if feedthrough else target.y - target.d[None, :]
-
-    def basis(x: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
-        """Columns and, per parameter, the derivative of its columns (Kaufman varpro)."""
-        cols, dcols = [], []
-        col = 0
-        for p in _from_params(x, is_pair):
-            ept = np.exp(p * t)
-            phi = np.expm1(p * t) / p
-            dphi = (t * ept - phi) / p  # d phi / d p
-            if p.imag == 0:
-                cols.append(phi.real[:, None])
-                dcols.append((col, (dphi * p.real).real[:, None]))
-                col += 1
-            else:
-                cols.append(np.column_stack([phi.real, phi.imag]))
-                for dp in (p.real, 1j * p.imag):  # d p / d a, d p / d b
-                    g = dphi * dp
-                    dcols.append((col, np.column_stack([g.real, g.imag])))
-                col += 2
-        Phi = np.hstack(cols)
-        if feedthrough:
-            Phi = np.column_stack([Phi, np.ones(N)])
-        return Phi, dcols
-
-    cache: dict[bytes, tuple] = {}
-
-    def solve(x: np.ndarray) -> tuple:
-        key = x.tobytes()
-        if key not in cache:
-            cache.clear()
-            Phi, dcols = basis(x)
-            scale = np.linalg.norm(Phi, axis=0)
-            Q, R = np.linalg.qr(Phi / scale)
-            theta = sla.solve_triangular(R, Q.T @ y) / scale[:, None] \
-                if np.all(np.abs(np.diag(R)) > 1e-13) \
-                else np.linalg.lstsq(R, Q.T @ y, rcond=None)[0] / scale[:, None]
-            cache[key] = (Phi, dcols, Q, theta, (y - Phi @ theta).ravel())
-        return cache[key]
+    is_rate = np.concatenate([[True, False] if pr else [True] for pr in is_pair])
 
     def residual(x: np.ndarray) -> np.ndarray:
-        return solve(x)[4]
-
-    def jacobian(x: np.ndarray) -> np.ndarray:
-        _, dcols, Q, theta, _ = solve(x)
-        J = np.empty((N * q, len(dcols)))
-        for k, (col, dc) in enumerate(dcols):
-            v = dc @ theta[col:col + dc.shape[1]]  # (N, q): d(Phi) theta
-            J[:, k] = -(v - Q @ (Q.T @ v)).ravel()
-        return J
+        Phi, a = _basis(_from_params(x, is_pair), t)
+        theta, d = constrained_fit(Phi, a, target, feedthrough=feedthrough, dc=dc)
+        res = (target.y - Phi @ theta - d[None, :]).ravel()
+        return res if np.all(np.isfinite(res)) else np.full(res.size, 1e150)
 
     x0 = _to_params(units)
-    r0 = residual(x0)
-    mse0 = float(np.mean(r0 * r0))
-    # Poles may move three decades beyond the starting set, no further (keeps exp finite).
     span = np.log(1e3)
     lo, hi = np.full_like(x0, x0.min() - span), np.full_like(x0, x0.max() + span)
-    sol = _trust_region(residual, np.clip(x0, lo, hi), jac=jacobian, bounds=(lo, hi),
-                        method="trf", x_scale="jac", max_nfev=max_nfev, xtol=1e-12,
-                        ftol=1e-14, gtol=1e-14)
+    if slowest is not None:
+        lo[is_rate] = np.log(margin * slowest)
+    if fastest is not None:
+        hi[is_rate] = max(np.log(10.0 * fastest), lo[is_rate].max() + 1.0)
+    x0 = np.clip(x0, lo + 1e-12 * np.abs(lo), hi - 1e-12 * np.abs(hi))
+    r0 = residual(x0)
+    mse0 = float(np.mean(r0 * r0))
+    sol = _trust_region(residual, x0, bounds=(lo, hi), method="trf", x_scale="jac",
+                        max_nfev=max_nfev, xtol=1e-12, ftol=1e-14, gtol=1e-14)
     mse1 = float(np.mean(sol.fun * sol.fun))
     if np.isfinite(mse1) and mse1 < mse0:
         return _from_params(sol.x, is_pair), mse0, mse1
-    return units, mse0, mse0
+    return _from_params(x0, is_pair), mse0, mse0
+
+
+@dataclass
+class Refinement:
+    """Outcome of :func:`refine_best`.
+
+    Attributes
+    ----------
+    model : control.StateSpace
+        The chosen reduced model.
+    mse_start, mse : float
+        Step MSE of the HC-PE least-squares level (the start) and of ``model``.
+    start : str
+        Which start won: ``"hcpe"``, ``"bt"`` or ``"spa"``.
+    refined : bool
+        ``False`` when a start's own model beat every refinement and was returned as it is.
+    dc_change : float
+        Largest relative change of the DC gain over channels (0 when kept; ``nan`` when
+        the original's DC gain is infinite).
+    candidates : dict
+        Step MSE of every candidate, e.g. ``{"hcpe": ..., "hcpe+refine": ..., "bt": ...}``.
+    """
+
+    model: control.StateSpace
+    mse_start: float
+    mse: float
+    start: str
+    refined: bool
+    dc_change: float
+    candidates: dict[str, float] = field(default_factory=dict)
+
+
+def _stable_units(poles: np.ndarray) -> np.ndarray:
+    """Clustering units (reals, upper members of pairs) of the stable poles off the
+    imaginary axis (the others are the kept ones)."""
+    poles = np.asarray(poles, dtype=complex)
+    poles = poles[~is_axis(poles) & (poles.real < 0)]
+    tol = 1e-10 * np.maximum(1.0, np.abs(poles))
+    real = poles[np.abs(poles.imag) <= tol].real.astype(complex)
+    return np.concatenate([real, poles[poles.imag > tol]])
+
+
+def _full_mse(model: control.StateSpace, prep) -> float:
+    y = step_response(*(np.asarray(getattr(model, k), dtype=float) for k in "ABCD"), prep.t)
+    mse = float(np.mean((y - prep.y) ** 2))
+    return mse if np.isfinite(mse) else np.inf
+
+
+def _dc_change(model: control.StateSpace, prep) -> float:
+    if prep.n_kept and np.any(np.abs(prep.kept) == 0):
+        return float("nan")
+    g0 = np.atleast_1d(np.asarray(prep.ss.D - prep.ss.C @ np.linalg.solve(prep.ss.A, prep.ss.B)))
+    gr = np.atleast_1d(np.asarray(model.D - model.C @ np.linalg.solve(model.A, model.B)))
+    scale = max(float(np.max(np.abs(g0))), np.finfo(float).tiny)
+    return float(np.max(np.abs(gr - g0)) / scale)
+
+
+def refine_best(result, order: int, *, feedthrough: bool = False,
+                starts: tuple[str, ...] = STARTS, margin: float = MARGIN,
+                max_nfev: int = 400) -> Refinement:
+    """Refine the poles of level ``order`` and of BT and SPA; return the best model.
+
+    ``result`` is an :class:`~toolbox.mor.hcpe.HCPEResult` built with ``numerator="ls"``.
+    See the module docstring for the safeguards. Every MSE is the step-response MSE on the
+    clustering grid (``result.prep.t``), averaged over channels.
+
+    Examples
+    --------
+    >>> import control
+    >>> from toolbox.mor.hcpe import hcpe
+    >>> g = control.ss(control.tf([1, 3], [1, 6, 11, 6]))
+    >>> out = refine_best(hcpe(g, numerator="ls"), 1)
+    >>> bool(out.mse <= min(out.candidates["hcpe"], out.candidates["bt"], out.candidates["spa"]))
+    True
+    """
+    unknown = set(starts) - set(STARTS)
+    if unknown:
+        raise ValueError(f"starts must be drawn from {STARTS}, got {sorted(unknown)}")
+    prep, target = result.prep, result._ev.target
+    p, m = prep.y.shape[1:]
+    rates = -prep.units.real
+    rest_dc = prep.moments(1).reshape(-1) + target.d
+    lv = result.level(order)
+    raw: dict[str, tuple[control.StateSpace, np.ndarray]] = {
+        "hcpe": (result.model_of(lv), np.asarray(lv.centres, dtype=complex))}
+    for name, fn in (("bt", baselines.balanced_truncation),
+                     ("spa", baselines.singular_perturbation)):
+        if name not in starts:
+            continue
+        try:
+            red = fn(prep.ss, order)
+        except ValueError:
+            continue
+        units = _stable_units(red.poles())
+        if units.size and PoleSet.from_units(units).n_params == order - prep.n_kept:
+            raw[name] = (red, units)
+    found: list[tuple[float, int, str, bool, control.StateSpace]] = []
+    cands: dict[str, float] = {}
+    for rank, (name, (model, units)) in enumerate(raw.items()):
+        mse = _full_mse(model, prep)
+        cands[name] = mse
+        found.append((mse, 2 * rank + 1, name, False, model))
+        if name not in starts:
+            continue
+        u, _, _ = refine_poles(units, prep.t, target, feedthrough=feedthrough, dc=rest_dc,
+                               slowest=float(rates.min()), fastest=float(rates.max()),
+                               margin=margin, max_nfev=max_nfev)
+        poles = PoleSet.from_units(u)
+        theta, d = constrained_fit(poles.basis(prep.t), poles.taylor(1)[0], target,
+                                   feedthrough=feedthrough, dc=rest_dc)
+        model = model_from(poles, theta.reshape(-1, p, m), d, prep.kept_ss, prep.ss)
+        mse = _full_mse(model, prep)
+        cands[name + "+refine"] = mse
+        found.append((mse, 2 * rank, name, True, model))
+    mse, _, name, refined, model = min(found, key=lambda f: (f[0], f[1]))
+    return Refinement(model=model, mse_start=cands["hcpe"], mse=mse, start=name,
+                      refined=refined, dc_change=_dc_change(model, prep), candidates=cands)
 
 
 def refined_model(result, order: int, *, feedthrough: bool = False):
     """Refine the level of ``order`` of an HC-PE result (built with ``numerator="ls"``).
 
-    Returns ``(model, mse_start, mse_end)``; the model is a ``control.StateSpace`` with the
-    kept imaginary-axis part of the original included.
+    Returns ``(model, mse_start, mse_end)`` of :func:`refine_best`; the model is a
+    ``control.StateSpace`` with the kept imaginary-axis part of the original included.
 
     Examples
     --------
@@ -156,10 +320,5 @@ def refined_model(result, order: int, *, feedthrough: bool = False):
     >>> bool(after <= before)
     True
     """
-    prep, target = result.prep, result._ev.target
-    units, mse0, mse1 = refine_poles(result.level(order).centres, prep.t, target,
-                                     feedthrough=feedthrough)
-    poles = PoleSet.from_units(units)
-    theta, d = nums.least_squares(poles.basis(prep.t), target, feedthrough=feedthrough)
-    p, m = prep.y.shape[1:]
-    return model_from(poles, theta.reshape(-1, p, m), d, prep.kept_ss, prep.ss), mse0, mse1
+    out = refine_best(result, order, feedthrough=feedthrough)
+    return out.model, out.mse_start, out.mse
