@@ -22,11 +22,12 @@ from pathlib import Path
 
 import torch
 
+from toolbox.base import budget
 from toolbox.vgl import engine_casadi, make_agent, tasks
 from toolbox.vgl.common import train
 
 ROOT = Path(__file__).resolve().parents[1]
-FAST = os.environ.get("TOOLBOX_FAST") == "1"
+FAST = budget().fast
 TORCH_ITERATIONS = 2 if FAST else 6
 CASADI_ITERATIONS = 5 if FAST else 60
 RUNS = 5

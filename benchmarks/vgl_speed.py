@@ -20,11 +20,12 @@ from pathlib import Path
 
 import torch
 
+from toolbox.base import budget
 from toolbox.vgl import make_agent, tasks
 from toolbox.vgl.common import train
 
 ROOT = Path(__file__).resolve().parents[1]
-ITERATIONS = 2 if os.environ.get("TOOLBOX_FAST") == "1" else 6
+ITERATIONS = budget().pick(full=6, fast=2)
 RUNS = 10
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 
+from toolbox.base import budget
 from toolbox.experiments import mor_paper1, reduced_plants
 
 _PLANT_SECTIONS = (("Triple pendulum: poles (Table 2)", "pendulum_poles"),
@@ -54,7 +55,7 @@ def write_report(res: mor_paper1.Paper1Result, plants: reduced_plants.Result,
 
 
 def _demo(args) -> int:
-    fast = args.fast or os.environ.get("TOOLBOX_FAST") == "1"
+    fast = args.fast or budget().fast
     fig_dir = os.path.join(args.out, "figures")
     res = mor_paper1.run(fig_dir, fast=fast, seed=args.seed)
     plants = reduced_plants.run(fig_dir, fast=fast, seed=args.seed,

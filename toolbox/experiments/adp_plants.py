@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import time
 from pathlib import Path
 from typing import Any
@@ -32,6 +31,7 @@ import torch
 from toolbox.adp import make_agent, runner, tasks
 from toolbox.adp.common import DTYPE
 from toolbox.adp.noise import Noise
+from toolbox.base import budget
 
 #: the parts, each one command under 10 minutes; the two ``twins-*`` make one table.
 _TWIN_PARTS: dict[str, tuple[tuple[str, str], ...]] = {
@@ -88,7 +88,7 @@ def fast() -> bool:
     >>> isinstance(fast(), bool)
     True
     """
-    return os.environ.get("TOOLBOX_FAST", "") not in ("", "0")
+    return budget().fast
 
 
 def budgets() -> dict[str, dict[str, int]]:

@@ -11,10 +11,10 @@ an impulse load (full linear and MuJoCo). See ``toolbox.experiments.reduced_plan
 from __future__ import annotations
 
 import argparse
-import os
 
 import numpy as np
 
+from toolbox.base import budget
 from toolbox.cli import emit_json
 from toolbox.experiments import reduced_plants as rp
 from toolbox.mor.numerators import NUMERATORS
@@ -90,7 +90,7 @@ def _print(report: dict) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    fast = args.fast or os.environ.get("TOOLBOX_FAST") == "1"
+    fast = args.fast or budget().fast
     report = check(args.plant, args.order, args.method, args.numerator, seed=args.seed,
                    fast=fast, progress_bar=False if args.json else None)
     if args.json:

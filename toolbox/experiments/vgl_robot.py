@@ -40,6 +40,7 @@ import numpy as np
 import torch
 from matplotlib.figure import Figure
 
+from toolbox import base
 from toolbox.models import diffdrive
 from toolbox.vgl import engine_casadi, make_agent, tasks
 from toolbox.vgl import references as refs
@@ -78,7 +79,7 @@ def budget(fast: bool | None = None) -> Budget:
     5
     """
     if fast is None:
-        fast = os.environ.get("TOOLBOX_FAST") == "1"
+        fast = base.budget().fast
     if fast:
         return Budget(2, 3, 2, 2, (0.001,), 3, 2, 2, 2)
     return Budget(5, 400, 3, 80, (0.001, 0.1, 1.0), 10, 30, 3, 100)
