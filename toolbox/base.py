@@ -314,3 +314,21 @@ def check_output_folder(path: str, flag: str) -> None:
                              "a folder you can write to")
         return
     _writable_ancestor(path, flag, create=True)
+
+
+def tensor_bytes(tree: Any) -> int:
+    """Bytes held by the tensors or arrays in ``tree`` (nested mappings, lists and tuples).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> tensor_bytes({"actor": {"W": np.zeros((2, 3))}, "b": [np.zeros(4, dtype=np.float32)]})
+    64
+    """
+    if isinstance(tree, Mapping):
+        return sum(tensor_bytes(v) for v in tree.values())
+    if isinstance(tree, (list, tuple)):
+        return sum(tensor_bytes(v) for v in tree)
+    if hasattr(tree, "element_size"):  # torch.Tensor
+        return int(tree.numel() * tree.element_size())
+    return int(getattr(tree, "nbytes", 0))

@@ -22,10 +22,12 @@ import dataclasses
 from typing import Any
 
 from toolbox.adp.adhdp import ADHDP, ADHDPConfig
+from toolbox.adp.common import check_positive
 from toolbox.adp.grhdp import GrHDP, GrHDPConfig
 from toolbox.adp.hdp import HDP, HDPConfig
 from toolbox.adp.hdp_lambda import HDPLambda, HDPLambdaConfig
 from toolbox.adp.nshdp import NSHDP, NSHDPConfig
+from toolbox.base import check_memory, tensor_bytes
 
 ALGORITHMS: dict[str, tuple[type, type]] = {
     "adhdp": (ADHDP, ADHDPConfig),
@@ -70,11 +72,15 @@ def make_agent(algo: str, task: Any, *, runs: int, seed: int, config: Any = None
     3
     """
     config = config if config is not None else make_config(algo, **options)
+    if algo not in ALGORITHMS:
+        raise ValueError(f"algo={algo!r} is not known; allowed: {', '.join(ALGORITHMS)}")
     cls = ALGORITHMS[algo][0]
-    if algo == "hdp":
-        return cls(config, task.obs_dim, task.act_dim, runs, seed,
-                   reward_grad_u=task.reward_grad_u)
-    return cls(config, task.obs_dim, task.act_dim, runs, seed)
+    check_positive("runs", runs, integer=True)
+    extra = {"reward_grad_u": task.reward_grad_u} if algo == "hdp" else {}
+    if runs > 1024:  # a run's weights are small: only a large batch is checked against memory
+        one = cls(config, task.obs_dim, task.act_dim, 1, seed, **extra)
+        check_memory("runs", runs, runs * tensor_bytes(one.state_dict()))
+    return cls(config, task.obs_dim, task.act_dim, runs, seed, **extra)
 
 
 __all__ = ["ALGORITHMS", "make_agent", "make_config"]

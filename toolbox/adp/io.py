@@ -1,7 +1,11 @@
 """Save and load trained agents (weights plus everything needed to rebuild them), and evaluate.
 
 A saved agent is a folder: ``agent.json`` (algorithm, config, plant and its options, runs, seed,
-noise, the training summary) and ``weights.pt`` (``torch.save`` of the weight tensors).
+noise, the training summary, the runs that diverged in training), ``weights.pt`` (``torch.save``
+of the weight tensors) and ``manifest.json`` (toolbox version, config, seed and the checksum of
+each file). It is written atomically (:func:`toolbox.saves.write`): a folder holds one whole
+save or none; loading verifies the manifest and refuses a folder that differs from it with a
+:class:`toolbox.saves.SaveError` naming the file.
 """
 
 from __future__ import annotations
@@ -16,11 +20,21 @@ import torch
 from toolbox.adp import make_agent, make_config, tasks
 from toolbox.adp.common import check_positive
 from toolbox.adp.noise import Noise
+from toolbox.saves import SaveError, load_weights, read_meta, write
+
+FAMILIES = ("hdp", "vgl")
+"""Families that write saves; ``toolbox evaluate`` hands a folder to its family's CLI."""
+
+REQUIRED = ("algo", "plant", "plant_options", "config", "runs", "seed", "noise", "summary")
 
 
 def save(folder: str | Path, agent: Any, *, algo: str, plant: str, plant_options: dict[str, Any],
-         seed: int, noise: Noise, summary: dict[str, Any]) -> Path:
-    """Write ``agent`` into ``folder`` (created if needed); return the folder.
+         seed: int, noise: Noise, summary: dict[str, Any], overwrite: bool = False) -> Path:
+    """Write ``agent`` into ``folder`` atomically; return the folder.
+
+    ``folder`` must not exist, be empty, or (with ``overwrite=True``) hold a save, which is
+    replaced; anything else raises :class:`toolbox.saves.SaveError`. ``summary["diverged_runs"]``
+    (from :meth:`toolbox.adp.runner.TrainResult.summary`) is kept as the runs that diverged.
 
     Examples
     --------
@@ -30,40 +44,42 @@ def save(folder: str | Path, agent: Any, *, algo: str, plant: str, plant_options
     >>> out = save(tempfile.mkdtemp(), agent, algo="adhdp", plant="cartpole", plant_options={},
     ...            seed=0, noise=Noise(), summary={})
     >>> sorted(p.name for p in out.iterdir())
-    ['agent.json', 'weights.pt']
+    ['agent.json', 'manifest.json', 'weights.pt']
     """
-    out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
+    config = dataclasses.asdict(agent.config)
     meta = {"family": "hdp", "algo": algo, "plant": plant, "plant_options": plant_options,
-            "config": dataclasses.asdict(agent.config), "runs": agent.runs, "seed": seed,
-            "noise": noise.label(), "summary": summary}
-    (out / "agent.json").write_text(json.dumps(meta, indent=1))
-    torch.save(agent.state_dict(), out / "weights.pt")
-    return out
+            "config": config, "runs": agent.runs, "seed": seed, "noise": noise.label(),
+            "summary": summary, "diverged_runs": list(summary.get("diverged_runs", []))}
+    text = json.dumps(meta, indent=1)
+    weights = agent.state_dict()
+    return write(folder, {"agent.json": lambda path: path.write_text(text),
+                          "weights.pt": lambda path: torch.save(weights, path)},
+                 config=config, seed=seed, overwrite=overwrite)
 
 
 def family(folder: str | Path) -> str:
-    """Which family saved ``folder``: ``agent.json``'s ``"family"`` (``"hdp"`` when absent).
+    """Which family saved ``folder`` (``agent.json``'s ``"family"``, ``"hdp"`` when absent).
 
-    Other families (``"vgl"``, ``"mazes"``) write their own ``agent.json`` with that key; ``toolbox
-    evaluate`` hands such folders to ``toolbox.<family>.cli.evaluate_command``.
+    The folder is verified against its manifest first. Other families (``"vgl"``) write their
+    own ``agent.json`` with that key; ``toolbox evaluate`` hands such folders to
+    ``toolbox.<family>.cli.evaluate_command``.
 
     Examples
     --------
     >>> family("/nonexistent")
     Traceback (most recent call last):
     ...
-    FileNotFoundError: /nonexistent holds no saved agent (no agent.json); write one with ...
+    FileNotFoundError: /nonexistent holds no saved agent; write one with toolbox train --save
     """
-    meta_file = Path(folder) / "agent.json"
-    if not meta_file.is_file():
-        raise FileNotFoundError(f"{folder} holds no saved agent (no agent.json); "
-                                "write one with toolbox train --save")
-    return str(json.loads(meta_file.read_text()).get("family", "hdp"))
+    return str(read_meta(folder, families=FAMILIES, required=("config",)).get("family", "hdp"))
 
 
 def load(folder: str | Path) -> tuple[Any, Any, dict[str, Any]]:
     """Rebuild ``(agent, task, meta)`` from a folder written by :func:`save`.
+
+    ``meta`` is ``agent.json``; ``meta["diverged_runs"]`` lists the runs that diverged in
+    training. A folder that differs from its manifest, or whose files do not describe an agent,
+    raises :class:`toolbox.saves.SaveError` naming the file.
 
     Examples
     --------
@@ -77,15 +93,22 @@ def load(folder: str | Path) -> tuple[Any, Any, dict[str, Any]]:
     True
     """
     folder = Path(folder)
-    meta_file = folder / "agent.json"
-    if not meta_file.is_file():
-        raise FileNotFoundError(f"{folder} holds no saved agent (no agent.json); "
-                                f"save one with: toolbox train ... --save {folder}")
-    meta = json.loads(meta_file.read_text())
-    task = tasks.make(meta["plant"], **meta["plant_options"])
-    config = make_config(meta["algo"], **meta["config"])
-    agent = make_agent(meta["algo"], task, runs=meta["runs"], seed=meta["seed"], config=config)
-    agent.load_state_dict(torch.load(folder / "weights.pt", weights_only=True))
+    meta = read_meta(folder, families=("hdp",), required=REQUIRED)
+    try:
+        task = tasks.make(meta["plant"], **meta["plant_options"])
+        config = make_config(meta["algo"], **meta["config"])
+        agent = make_agent(meta["algo"], task, runs=meta["runs"], seed=meta["seed"],
+                           config=config)
+    except (TypeError, ValueError, KeyError) as exc:
+        raise SaveError(f"{folder / 'agent.json'} does not describe an agent this toolbox can "
+                        f"build: {exc}") from None
+    weights = load_weights(folder / "weights.pt")
+    try:
+        agent.load_state_dict(weights)
+    except (TypeError, ValueError, KeyError, IndexError) as exc:
+        raise SaveError(f"{folder / 'weights.pt'} does not fit the agent of agent.json "
+                        f"({meta['algo']}, {meta['runs']} runs): {exc}") from None
+    meta.setdefault("diverged_runs", [])
     return agent, task, meta
 
 

@@ -72,6 +72,7 @@ class TrainResult:
                 "mean_trials": float(trials.mean()) if trials.size else None,
                 "std_trials": float(trials.std()) if trials.size else None,
                 "runs": int(ok.size), "diverged": int(self.diverged.sum()),
+                "diverged_runs": np.flatnonzero(self.diverged).tolist(),
                 "unfinished": 0 if self.unfinished is None else int(self.unfinished.sum()),
                 "trials": self.trials.tolist(), "success": ok.tolist(),
                 "steps": self.steps, "wall_s": self.wall_s}
@@ -113,6 +114,9 @@ def train(agent: Any, task: Any, *, runs: int, seed: int, noise: Noise | None = 
     """
     noise = noise or Noise()
     check_positive("runs", runs, integer=True)
+    if runs != getattr(agent, "runs", runs):
+        raise ValueError(f"runs={runs} does not match the agent, which holds {agent.runs} runs; "
+                         f"allowed: runs={agent.runs} (or build the agent with runs={runs})")
     check_positive("success_steps", success_steps, integer=True)
     check_positive("max_trials", max_trials, integer=True)
     if max_steps is not None:

@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+from toolbox.base import check_memory, tensor_bytes
 from toolbox.vgl.dhp import DHP, DHPConfig
 from toolbox.vgl.nsvgl import NSVGL, NSVGLConfig
 from toolbox.vgl.snvgl import SNVGL, SNVGLConfig
@@ -76,7 +77,13 @@ def make_agent(algo: str, task: Any, *, runs: int = 1, seed: int = 0, config: An
         config = make_config(algo, **options)
     elif options:
         raise ValueError(f"options {sorted(options)} given with config=; allowed: one of the two")
-    return ALGORITHMS[algo][0](config, task, runs=runs, seed=seed)
+    elif algo not in ALGORITHMS:
+        raise ValueError(f"algo={algo!r} is not known; allowed: {', '.join(ALGORITHMS)}")
+    cls = ALGORITHMS[algo][0]
+    if isinstance(runs, int) and runs > 1024:  # only a large batch is checked against memory
+        one = cls(config, task, runs=1, seed=seed)
+        check_memory("runs", runs, runs * tensor_bytes(one.state_dict()))
+    return cls(config, task, runs=runs, seed=seed)
 
 
 __all__ = ["ALGORITHMS", "DHP", "NSVGL", "SNVGL", "VGL", "DHPConfig", "NSVGLConfig",
