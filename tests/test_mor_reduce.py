@@ -177,29 +177,26 @@ def test_types_and_labels_are_kept(g8):
     assert tf_out.output_labels == ["speed"]
 
 
-def test_mimo_common_denominator_and_channel_average():
+def test_mimo_order_is_the_number_of_states_and_mse_the_channel_average():
     np.random.seed(11)
     sys = control.rss(10, 2, 2)
     sys = control.ss(sys.A - (max(0, sys.poles().real.max()) + 0.5) * np.eye(10), sys.B,
                      sys.C, sys.D)
     red, info = reduce_model(sys, 4, numerator="ls", full_output=True)
-    assert red.nstates == 4 * 2  # one copy of the common denominator per input
-    common = np.unique(np.round(red.poles(), 9))
-    assert common.size == 4
-    for i in range(2):
-        for j in range(2):
-            channel = control.minreal(red[i, j], verbose=False).poles()
-            assert all(np.min(np.abs(common - p)) < 1e-6 for p in channel)
+    assert red.nstates == 4  # one state per reduced pole (rank-one residues)
     lv = info.hierarchy.level(4)
+    np.testing.assert_allclose(np.sort_complex(red.poles()), np.sort_complex(lv.poles()),
+                               rtol=1e-9)
     per_channel = [step_mse(sys[i, j], red[i, j], info.hierarchy.prep.t)
                    for i in range(2) for j in range(2)]
-    assert abs(np.mean(per_channel) - lv.mse) <= 1e-8 * lv.mse
+    assert abs(np.mean(per_channel) - info.step_mse) <= 1e-8 * info.step_mse
+    # A numerator per channel over the same poles is the unconstrained least-squares optimum.
+    assert lv.mse <= info.step_mse * (1 + 1e-9)
 
 
-def test_unstable_plant_is_stabilised_first():
+def test_unstable_plant_is_stabilised_on_request():
     plant = control.ss(control.tf([1, 2], [1, 1, -6, 0.5]))  # poles include a positive one
-    with pytest.warns(UserWarning, match="stabilised by state feedback"):
-        red, info = reduce_model(plant, 2, full_output=True)
+    red, info = reduce_model(plant, 2, stabilize="lqr", full_output=True)
     K = info.stabilizing_gain
     closed = np.linalg.eigvals(plant.A - plant.B @ K)
     assert np.all(closed.real < 0)

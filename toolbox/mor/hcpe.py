@@ -4,8 +4,9 @@ The method of the dissertation's paper I (REFERENCE.md section 1):
 
 1. Every pole is its own cluster; real poles and complex-conjugate pairs are separate kinds
    (a pair is one unit and merges only with pairs). Poles on the imaginary axis are kept.
-2. An unstable plant is first stabilised by state feedback (``stabilize``, LQR by default);
-   the closed loop is reduced and the gain is reported.
+2. Unstable poles are kept exactly with the imaginary-axis ones (additive stable/unstable
+   decomposition) and the stable part is clustered; ``stabilize="lqr"`` (or a gain) instead
+   reduces the closed loop under state feedback, the seed's route, and reports the gain.
 3. At each level every admissible merge of two clusters is tried; each candidate's poles are
    the cluster centres (IDM or modified IDM), its numerator comes from ``pade``, ``ls`` or
    (after the Pade-evaluated hierarchy) ``ga``, and the candidate with the smallest
@@ -256,7 +257,7 @@ class HCPEResult:
     # -- data -----------------------------------------------------------------------
     @property
     def original(self) -> control.StateSpace:
-        """The model that was reduced (the stabilised closed loop if it was unstable)."""
+        """The model that was reduced (the closed loop with ``stabilize``)."""
         return self.prep.ss
 
     @property
@@ -266,12 +267,13 @@ class HCPEResult:
 
     @property
     def kept_poles(self) -> np.ndarray:
-        """Poles on the imaginary axis, retained in every reduced model."""
+        """Unstable and imaginary-axis poles, retained in every reduced model."""
         return self.prep.kept
 
     @property
     def stabilizing_gain(self) -> np.ndarray | None:
-        """State feedback applied before reduction (``None`` if the plant was stable)."""
+        """State feedback applied before reduction (``None`` unless ``stabilize`` was
+        given and the plant was unstable)."""
         return self.prep.stabilizing_gain
 
     @property
@@ -321,14 +323,18 @@ class HCPEResult:
         p, m = self.prep.y.shape[1:]
         return self._realise(PoleSet.from_units(lv.centres), lv.theta.reshape(-1, p, m), lv.d)
 
-    def exact_order(self, model: control.StateSpace) -> control.StateSpace:
-        """Re-realise a model of :meth:`PoleSet.realise` (one modal block per input) with
-        one state per pole, as :meth:`model` does; single-input or single-output models
-        are returned as they are."""
+    def exact_order(self, model: control.StateSpace, order: int) -> control.StateSpace:
+        """``model`` with exactly ``order`` states, as :meth:`model` realises a level.
+
+        A multi-input multi-output model of :meth:`PoleSet.realise` (one modal block per
+        input, as pole refinement builds it) keeps its poles and is re-realised with
+        rank-one residues; a model that already has ``order`` states is returned as it is.
+        """
         p, m = self.prep.y.shape[1:]
-        if p == 1 or m == 1:
+        if model.nstates <= order or p == 1 or m == 1:
             return model
-        poles = PoleSet.from_units(units_of(model, self.kept_poles, m))
+        copies = (model.nstates - self.prep.n_kept) // max(1, order - self.prep.n_kept)
+        poles = PoleSet.from_units(units_of(model, self.kept_poles, copies))
         theta, d = nums.least_squares(poles.basis(self.prep.t), self._ev.target,
                                       feedthrough=self._ev.feedthrough)
         return self._realise(poles, theta.reshape(-1, p, m), d, with_ls=False)
@@ -468,7 +474,7 @@ def _prestage(units: np.ndarray, max_units: int, center: str
 
 def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "idm",
          method: str = "hcpe", t: object = None, feedthrough: bool = False,
-         stabilize: object = "lqr", min_order: int = 1, max_units: int = 40,
+         stabilize: object = None, min_order: int = 1, max_units: int = 40,
          progress_bar: bool | None = None) -> HCPEResult:
     """Build the whole HC-PE (or Euclidean) dendrogram of a continuous-time model.
 
@@ -488,8 +494,9 @@ def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "idm
         constants of the slowest pole.
     feedthrough : bool
         With ``numerator="ls"``, fit the direct term too.
-    stabilize : "lqr" or array_like
-        State feedback used when the plant is unstable.
+    stabilize : None, "lqr" or array_like
+        ``None``: keep unstable poles exactly and cluster the stable part. ``"lqr"`` or a
+        gain ``K``: reduce the closed loop under ``u = -K x + v`` of an unstable plant.
     min_order : int
         Stop merging below this order.
     max_units : int

@@ -116,11 +116,11 @@ class PoleSet:
                     col += 2
         return out
 
-    def realise(self, theta: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, ...]:
-        """State-space matrices for numerators ``theta`` (``(n_params, p, m)``) and ``d``.
+    def blocks(self) -> tuple[np.ndarray, np.ndarray]:
+        """The real modal matrix ``A`` (``n_params`` square) and the input vector ``b``.
 
-        One copy of the modal block per input, so each input-output channel has its own
-        numerator over the common denominator.
+        Each state's unit-step response under ``(A, b)`` is the matching column of
+        :meth:`basis`.
         """
         r = self.n_params
         Ab = np.zeros((r, r))
@@ -139,21 +139,210 @@ class PoleSet:
                 else:
                     Ab[blk, slice(i - w, i)] = np.eye(w)
                 i += w
+        return Ab, bb
+
+    def realise(self, theta: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, ...]:
+        """State-space matrices for numerators ``theta`` (``(n_params, p, m)``) and ``d``.
+
+        One input (``m == 1``) or one output (``p == 1``): ``n_params`` states, exactly (the
+        second through the transposed realisation). Otherwise one copy of the modal block
+        per input, so each channel has its own numerator over the common denominator
+        (``n_params * m`` states); :func:`rank_one_fit` gives ``n_params`` states instead.
+        """
+        Ab, bb = self.blocks()
         n_out, n_in = theta.shape[1], theta.shape[2]
+        D = np.asarray(d, dtype=float).reshape(n_out, n_in)
+        if n_out == 1 and n_in > 1:
+            return Ab.T, theta[:, 0, :].copy(), bb[None, :], D
         A = np.kron(np.eye(n_in), Ab)
         B = np.kron(np.eye(n_in), bb[:, None])
         C = np.hstack([theta[:, :, j].T for j in range(n_in)])
-        return A, B, C, np.asarray(d, dtype=float).reshape(n_out, n_in)
+        return A, B, C, D
+
+
+@dataclass(frozen=True)
+class FitData:
+    """What a MIMO realisation with rank-one residues is fitted to.
+
+    ``t`` is the uniform grid from 0 and ``y`` the original's step response minus the part
+    carried by kept poles, shape ``(len(t), p, m)`` (feedthrough included).
+    ``feedthrough`` fits the direct term as well.
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    feedthrough: bool = False
+
+
+#: Alternating least squares stops when the relative MSE decrease falls below this.
+ALS_RTOL = 1e-9
+ALS_MAXITER = 300
+
+
+def _lstsq(M: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    scale = np.linalg.norm(M, axis=0)
+    scale[scale == 0] = 1.0
+    return np.linalg.lstsq(M / scale, Y, rcond=None)[0] / scale[:, None]
+
+
+def _rank_one_start(poles: PoleSet, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(B, C)`` of the best rank-one approximation of each pole's residue matrix.
+
+    A simple real pole: residue ``R`` (``p x m``) ~ ``s u v'``, so ``c = sqrt(s) u`` and
+    ``b = sqrt(s) v'``. A simple pair: the complex residue ``rho = (theta_re - j theta_im)/2``
+    ~ ``gamma beta`` (complex SVD), giving the block's input rows ``(Re beta, Im beta)`` and
+    output columns ``(2 Re gamma, -2 Im gamma)``. A repeated pole keeps its chain and the
+    dominant input direction of the stacked chain parameters.
+    """
+    r, p, m = theta.shape
+    B, C = np.zeros((r, m)), np.zeros((p, r))
+    i = 0
+    for pole, mult in poles.groups:
+        w = 1 if pole.imag == 0 else 2
+        k = w * mult
+        blk = theta[i:i + k]
+        if mult == 1 and w == 1:
+            U, s, Vh = np.linalg.svd(blk[0])
+            C[:, i], B[i] = np.sqrt(s[0]) * U[:, 0], np.sqrt(s[0]) * Vh[0]
+        elif mult == 1:
+            rho = (blk[0] - 1j * blk[1]) / 2
+            U, s, Vh = np.linalg.svd(rho)
+            gamma, beta = np.sqrt(s[0]) * U[:, 0], np.sqrt(s[0]) * Vh[0]
+            B[i], B[i + 1] = beta.real, beta.imag
+            C[:, i], C[:, i + 1] = 2 * gamma.real, -2 * gamma.imag
+        else:
+            v = np.linalg.svd(blk.reshape(k * p, m))[2][0]
+            B[i:i + w] = 0.0
+            B[i] = v  # the chain's head, as in :meth:`PoleSet.blocks`
+            C[:, i:i + k] = (blk @ v).T
+        i += k
+    return B, C
+
+
+def rank_one_fit(poles: PoleSet, thetas: list[np.ndarray], d: np.ndarray, fit: FitData
+                 ) -> tuple[tuple[np.ndarray, ...], float]:
+    """A realisation with exactly ``n_params`` states for a multi-input multi-output model.
+
+    The poles stay as given (the real modal matrix of :meth:`PoleSet.blocks`); ``B`` and
+    ``C`` (and ``D`` with ``fit.feedthrough``) are found by alternating least squares on
+    the step-response MSE over ``fit.t``: for fixed ``B`` the step response is linear in
+    ``C``, for fixed ``C`` in ``B``, so each half-step is an exact least-squares solve and
+    the MSE never increases. Each start in ``thetas`` (per-channel numerators over the common
+    denominator, ``(n_params, p, m)``) is replaced by its best rank-one residues
+    (:func:`_rank_one_start`); the best end point is returned.
+
+    Returns
+    -------
+    (A, B, C, D), mse
+        The matrices and the step MSE averaged over grid and channels.
+
+    Examples
+    --------
+    >>> ps = PoleSet.from_units(np.array([-2.0, -1.0]))          # sorted: -2, then -1
+    >>> t = np.linspace(0, 8, 401)
+    >>> A = np.diag([-2.0, -1.0]); B = np.array([[1.0, 2.0], [1.0, -1.0]]); C = B.T
+    >>> from toolbox.mor.timedomain import step_response
+    >>> y = step_response(A, B, C, np.zeros((2, 2)), t)
+    >>> theta = np.stack([np.outer(C[:, k], B[k]) for k in range(2)])  # exact residues
+    >>> (Ar, Br, Cr, Dr), mse = rank_one_fit(ps, [theta], np.zeros((2, 2)), FitData(t, y))
+    >>> Ar.shape, bool(mse < 1e-20)
+    ((2, 2), True)
+    """
+    from toolbox.mor.timedomain import step_response
+
+    Ab, _ = poles.blocks()
+    n = Ab.shape[0]
+    N, p, m = fit.y.shape
+    X = step_response(Ab, np.eye(n), np.eye(n), np.zeros((n, n)), fit.t)  # (N, n, n)
+    D0 = np.asarray(d, dtype=float).reshape(p, m)
+    indicator = np.tile(np.eye(m), (N, 1))  # (N*m, m): the direct term of each input
+
+    def c_step(B: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        M = np.einsum("kab,bj->kja", X, B).reshape(N * m, n)
+        if fit.feedthrough:
+            sol = _lstsq(np.hstack([M, indicator]), fit.y.transpose(0, 2, 1).reshape(N * m, p))
+            return sol[:n].T, sol[n:].T
+        rhs = (fit.y - D[None]).transpose(0, 2, 1).reshape(N * m, p)
+        return _lstsq(M, rhs).T, D
+
+    def b_step(C: np.ndarray, D: np.ndarray) -> np.ndarray:
+        L = np.einsum("ia,kab->kib", C, X).reshape(N * p, n)
+        return _lstsq(L, (fit.y - D[None]).reshape(N * p, m))
+
+    def mse(B: np.ndarray, C: np.ndarray, D: np.ndarray) -> float:
+        res = fit.y - D[None] - np.einsum("ia,kab,bj->kij", C, X, B, optimize=True)
+        return float(np.mean(res * res))
+
+    best = None
+    for theta in thetas:
+        B, C = _rank_one_start(poles, theta.reshape(n, p, m))
+        D = D0.copy()
+        err = mse(B, C, D)
+        for _ in range(ALS_MAXITER):
+            C, D = c_step(B, D)
+            B = b_step(C, D)
+            new = mse(B, C, D)
+            if not np.isfinite(new) or err - new <= ALS_RTOL * err:
+                err = min(err, new) if np.isfinite(new) else err
+                break
+            err = new
+        if best is None or err < best[0]:
+            best = (err, B, C, D)
+    err, B, C, D = best
+    # Balance each pole's input and output weights (any scalar moves between them freely).
+    i = 0
+    for pole, mult in poles.groups:
+        k = (1 if pole.imag == 0 else 2) * mult
+        nb, nc = np.linalg.norm(B[i:i + k]), np.linalg.norm(C[:, i:i + k])
+        if nb > 0 and nc > 0:
+            s = np.sqrt(nc / nb)
+            B[i:i + k] *= s
+            C[:, i:i + k] /= s
+        i += k
+    return (Ab.copy(), B, C, D), err
 
 
 def model_from(poles: PoleSet, theta: np.ndarray, d: np.ndarray,
-               kept_ss: control.StateSpace | None, like: control.StateSpace
+               kept_ss: control.StateSpace | None, like: control.StateSpace,
+               fit: FitData | None = None, extra_starts: tuple[np.ndarray, ...] = ()
                ) -> control.StateSpace:
-    """Assemble the reduced ``StateSpace`` (modal part plus the kept imaginary-axis part)."""
-    A, B, C, D = poles.realise(theta, d)
+    """Assemble the reduced ``StateSpace`` (modal part plus the kept part).
+
+    With ``fit`` given and more than one input and output, the modal part has exactly
+    ``poles.n_params`` states (:func:`rank_one_fit`, started from ``theta`` and from each of
+    ``extra_starts``); otherwise :meth:`PoleSet.realise`.
+    """
+    if fit is not None and theta.shape[1] > 1 and theta.shape[2] > 1:
+        (A, B, C, D), _ = rank_one_fit(poles, [theta, *extra_starts], d, fit)
+    else:
+        A, B, C, D = poles.realise(theta, d)
     if kept_ss is not None:
         k = kept_ss.nstates
         A = np.block([[A, np.zeros((A.shape[0], k))], [np.zeros((k, A.shape[0])), kept_ss.A]])
         B = np.vstack([B, kept_ss.B])
         C = np.hstack([C, kept_ss.C])
     return control.ss(A, B, C, D, inputs=like.input_labels, outputs=like.output_labels)
+
+
+def units_of(model: control.StateSpace, kept: np.ndarray, copies: int) -> np.ndarray:
+    """The clustering units of a reduced model realised by :meth:`PoleSet.realise`.
+
+    The model's poles less the ``kept`` ones; each distinct pole appears ``copies`` times
+    (once per input copy of the modal block) and is returned once per copy group, pairs by
+    their upper member.
+
+    Examples
+    --------
+    >>> m = control.ss(np.diag([-1.0, -2.0, -1.0, -2.0]), np.ones((4, 2)),
+    ...                np.ones((2, 4)), np.zeros((2, 2)))
+    >>> units_of(m, np.array([]), 2).real.tolist()
+    [-2.0, -1.0]
+    """
+    lam = list(np.linalg.eigvals(np.asarray(model.A, dtype=float)))
+    for p in np.asarray(kept, dtype=complex):
+        lam.pop(int(np.argmin(np.abs(np.array(lam) - p))))
+    lam = np.array(lam, dtype=complex)
+    real = np.abs(lam.imag) <= 1e-9 * np.maximum(1.0, np.abs(lam))
+    units = np.concatenate([lam[real].real + 0j, lam[~real & (lam.imag > 0)]])
+    units = units[np.lexsort((units.imag, units.real))]
+    return units[::copies]

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import numbers
+import re
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import control
@@ -11,100 +15,150 @@ import numpy as np
 from toolbox.mor import baselines
 from toolbox.mor import numerators as nums
 from toolbox.mor.hcpe import HCPEResult, hcpe
-from toolbox.mor.refine import refined_model
-from toolbox.mor.system import as_statespace, check_order, is_discrete
+from toolbox.mor.refine import refine_best
+from toolbox.mor.system import as_statespace, check_order, is_discrete, kept_mask
+from toolbox.mor.timedomain import step_response
 
 CLUSTERING = ("hcpe", "euclid")
 BASELINES = ("bt", "spa", "hankel", "irka")
 METHODS = CLUSTERING + BASELINES
+#: python-control's names (``control.balred(..., method=...)``) for two of the baselines.
+ALIASES = {"truncate": "bt", "matchdc": "spa"}
 
 _CLUSTER_OPTIONS = {"center", "t", "refine", "feedthrough", "ga_init", "seed", "stabilize",
                     "max_units", "popsize", "maxiter", "progress_bar"}
 _BASELINE_OPTIONS = {"bt": set(), "spa": set(), "hankel": set(),
                      "irka": {"tol", "maxiter", "seed"}}
+_DEFAULT_NAME = re.compile(r"sys\[\d+\]")
+
+
+class ReductionQualityWarning(UserWarning):
+    """A reduced model that is unstable, worse than the zero model, or worse than the model
+    one order lower (Pade and GA numerators)."""
 
 
 @dataclass
 class ReductionInfo:
     """What ``reduce_model(..., full_output=True)`` reports besides the model.
 
+    The order of a reduced model is its number of states, for SISO and MIMO models alike;
+    the kept poles (unstable and imaginary-axis ones) are counted in it.
+
     Attributes
     ----------
     method, numerator : str
         What was run (``numerator`` is ``None`` for the baselines).
+    order : int
+        Number of states of the reduced model.
+    kept_poles : np.ndarray
+        Poles of the original kept exactly (unstable and imaginary-axis poles; the
+        baselines keep unstable ones).
     stabilizing_gain : np.ndarray or None
-        State feedback ``u = -K x + v`` applied first because the plant was unstable; the
-        returned model is then a reduction of that closed loop.
+        State feedback ``u = -K x + v`` applied first because ``stabilize`` was given and
+        the plant was unstable; the returned model is then a reduction of that closed loop.
     hierarchy : HCPEResult or None
         The whole dendrogram for the clustering methods.
     refine_mse : tuple of float or None
         Step MSE before and after pole refinement (``refine=True``).
+    refine_start : str or None
+        Which start won the refinement: ``"hcpe"``, ``"bt"`` or ``"spa"`` (see
+        :func:`toolbox.mor.refine.refine_best`).
+    refine_dc_change : float or None
+        Relative change of the DC gain by the refined model (0 when kept).
     ga : GAResult or None
         The GA run (``numerator="ga"``), with its fitness history.
+    step_mse, rel_step_mse : float or None
+        Step-response MSE of the returned model against the original on the clustering grid,
+        and the same divided by the mean square of the original's step response (1 is the
+        error of the zero model). Clustering methods only.
+    warnings : list of str
+        The :class:`ReductionQualityWarning` messages issued for this model.
     """
 
     method: str
     numerator: str | None
+    order: int = 0
+    kept_poles: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=complex))
     stabilizing_gain: np.ndarray | None = None
     hierarchy: HCPEResult | None = None
     refine_mse: tuple[float, float] | None = None
+    refine_start: str | None = None
+    refine_dc_change: float | None = None
     ga: nums.GAResult | None = None
+    step_mse: float | None = None
+    rel_step_mse: float | None = None
+    warnings: list[str] = field(default_factory=list)
 
 
-def reduce_model(sys: control.TransferFunction | control.StateSpace, order: int, *,
-                 method: str = "hcpe", numerator: str = "pade", full_output: bool = False,
-                 **options: Any):
+def reduce_model(sys: control.TransferFunction | control.StateSpace,
+                 order: int | Sequence[int], *, method: str = "hcpe", numerator: str = "pade",
+                 full_output: bool = False, **options: Any):
     """Reduce a linear model to ``order`` states.
 
     Parameters
     ----------
     sys : control.TransferFunction or control.StateSpace
-        Continuous-time model, SISO or MIMO (MIMO: one common reduced denominator and a
-        numerator per channel; the MSE is averaged over channels). ``bt``, ``spa`` and
-        ``hankel`` also reduce discrete-time models, in discrete time.
-    order : int
-        Reduced order, ``1 <= order < n``.
-    method : {"hcpe", "euclid", "bt", "spa", "hankel", "irka"}
+        Continuous-time model, SISO or MIMO. ``bt``, ``spa`` and ``hankel`` also reduce
+        discrete-time models, in discrete time (or convert first with
+        :func:`toolbox.mor.system.d2c`).
+    order : int or sequence of int
+        Number of states of the reduced model, ``1 <= order < n``, for every method and for
+        MIMO models too (unstable and imaginary-axis poles kept exactly count in it). A list
+        or tuple of orders returns a list of models, as ``control.balred`` does; the
+        clustering hierarchy is then built once.
+    method : {"hcpe", "euclid", "bt", "spa", "hankel", "irka", "truncate", "matchdc"}
         HC-PE pole clustering (step-MSE similarity), the same hierarchy with Euclidean
         distance, balanced truncation, singular perturbation (DC-matching balanced
         residualisation), optimal Hankel-norm approximation, or IRKA (H2-optimal).
+        ``"truncate"`` and ``"matchdc"`` are python-control's names for ``bt`` and ``spa``.
     numerator : {"pade", "ga", "ls"}
         Numerator for the clustering methods: time-moment matching, a genetic algorithm
-        (scipy differential evolution), or the exact least-squares step-MSE numerator.
+        (scipy differential evolution), or the exact least-squares step-MSE numerator. For
+        MIMO models the poles of the level are kept and the input and output weights of each
+        pole (rank-one residues) are fitted by alternating least squares on the step MSE,
+        started from the chosen numerator, so the model has exactly ``order`` states.
     full_output : bool
-        Also return a :class:`ReductionInfo`.
+        Also return a :class:`ReductionInfo` (a list of ``(model, info)`` for several orders).
     **options
         Clustering methods: ``center`` ("idm" | "modified"), ``t`` (uniform grid from 0),
         ``refine`` (bool, with ``numerator="ls"``), ``feedthrough`` (bool, with "ls"),
-        ``ga_init`` ("semi-random" | "random"), ``seed``, ``popsize``, ``maxiter`` (GA),
-        ``stabilize`` ("lqr" or a gain), ``max_units``, ``progress_bar``.
-        ``irka``: ``tol``, ``maxiter``, ``seed``.
+        ``ga_init`` ("semi-random" | "random"), ``seed``, ``popsize`` (>= 1), ``maxiter``
+        (>= 1, GA), ``stabilize`` (None: keep unstable poles and reduce the stable part;
+        "lqr" or a gain K: reduce the closed loop under ``u = -K x + v``), ``max_units``
+        (>= 2), ``progress_bar``. ``irka``: ``tol``, ``maxiter``, ``seed``.
 
     Returns
     -------
-    control.TransferFunction or control.StateSpace
-        The reduced model, of the type given, with the same input and output labels (and
-        the :class:`ReductionInfo` if ``full_output``).
+    control.TransferFunction or control.StateSpace, or a list of them
+        The reduced model, of the type given, with the same input and output labels and the
+        original's name plus a suffix (``"g8_hcpe-pade_r2"``), and the
+        :class:`ReductionInfo` if ``full_output``.
 
     Raises
     ------
     TypeError, ValueError
         For a bad argument; the message names it and what is allowed.
 
+    Warns
+    -----
+    ReductionQualityWarning
+        A Pade or GA model that is unstable, has a relative step MSE >= 1 or is worse than
+        the model one order lower; ``numerator="ls"`` is the remedy.
+
     Examples
     --------
     >>> import control
     >>> g8 = control.tf([18, 514, 5982, 36380, 122664, 222088, 185760, 40320],
-    ...                 [1, 36, 546, 4536, 22449, 67284, 118124, 109584, 40320])
+    ...                 [1, 36, 546, 4536, 22449, 67284, 118124, 109584, 40320], name="g8")
     >>> g2 = reduce_model(g8, 2)
-    >>> round(float(control.dcgain(g2)), 10)
-    1.0
-    >>> g2ls = reduce_model(g8, 2, numerator="ls", refine=True)
-    >>> isinstance(g2ls, control.TransferFunction)
-    True
+    >>> round(float(control.dcgain(g2)), 10), g2.name
+    (1.0, 'g8_hcpe-pade_r2')
+    >>> [m.nstates for m in reduce_model(control.ss(g8), [2, 3], method="truncate")]
+    [2, 3]
     """
+    method = ALIASES.get(method, method) if isinstance(method, str) else method
     if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+        raise ValueError(f"method must be one of {METHODS + tuple(ALIASES)}, got {method!r}")
     if numerator not in nums.NUMERATORS:
         raise ValueError(f"numerator must be one of {nums.NUMERATORS}, got {numerator!r}")
     allowed = _CLUSTER_OPTIONS if method in CLUSTERING else _BASELINE_OPTIONS[method]
@@ -115,54 +169,146 @@ def reduce_model(sys: control.TransferFunction | control.StateSpace, order: int,
     if method in BASELINES and numerator != "pade":
         raise ValueError(f"numerator={numerator!r} applies to the clustering methods "
                          f"{CLUSTERING} only, not to method={method!r}")
+    _check_counts(options, method)
     ss = as_statespace(sys)
-    order = check_order(order, ss.nstates)
+    several = isinstance(order, (list, tuple))
+    if several and not order:
+        raise ValueError("order: an empty list; give an int or a non-empty list of ints")
+    orders = [check_order(o, ss.nstates) for o in (order if several else [order])]
 
     if method in BASELINES:
         if method == "irka" and is_discrete(ss):
             raise ValueError("sys is discrete-time; method='irka' is continuous-time only "
                              "(use 'bt', 'spa' or 'hankel' for discrete models)")
-        red = {"bt": baselines.balanced_truncation, "spa": baselines.singular_perturbation,
-               "hankel": baselines.hankel_norm, "irka": baselines.irka}[method](ss, order,
-                                                                               **options)
-        info = ReductionInfo(method=method, numerator=None)
+        fn = {"bt": baselines.balanced_truncation, "spa": baselines.singular_perturbation,
+              "hankel": baselines.hankel_norm, "irka": baselines.irka}[method]
+        kept = np.linalg.eigvals(ss.A) if ss.nstates else np.zeros(0)
+        kept = kept[(kept.real >= 0)] if not is_discrete(ss) else kept[np.abs(kept) >= 1]
+        out = []
+        for r in orders:
+            red = fn(ss, r, **options)
+            out.append((red, ReductionInfo(method=method, numerator=None,
+                                           order=red.nstates, kept_poles=kept)))
     else:
-        red, info = _cluster(ss, order, method, numerator, **options)
-    red = _like(red, sys)
-    return (red, info) if full_output else red
+        out = _cluster(ss, orders, method, numerator, **options)
+    out = [(_like(red, sys, _tag(method, numerator, options), info.order), info)
+           for red, info in out]
+    if not full_output:
+        out = [red for red, _ in out]
+    return out if several else out[0]
 
 
-def _cluster(ss: control.StateSpace, order: int, method: str, numerator: str, *,
+def _check_counts(options: dict, method: str) -> None:
+    """``popsize``, ``maxiter`` >= 1 and ``max_units`` >= 2, as integers."""
+    for key, low in (("popsize", 1), ("maxiter", 1), ("max_units", 2)):
+        if key not in options:
+            continue
+        value = options[key]
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            raise TypeError(f"{key} must be an integer >= {low}, got {value!r} "
+                            f"({type(value).__name__})")
+        if value < low:
+            raise ValueError(f"{key} must be an integer >= {low}, got {value}")
+
+
+def _tag(method: str, numerator: str, options: dict) -> str:
+    if method in BASELINES:
+        return method
+    tag = f"{method}-{numerator}"
+    if options.get("refine"):
+        tag += "-refine"
+    if options.get("feedthrough"):
+        tag += "+d"
+    return tag
+
+
+def _cluster(ss: control.StateSpace, orders: list[int], method: str, numerator: str, *,
              refine: bool = False, ga_init: str = "semi-random", seed: int = 0,
              popsize: int = 20, maxiter: int = 400, feedthrough: bool = False,
-             **hc_options: Any) -> tuple[control.StateSpace, ReductionInfo]:
+             **hc_options: Any) -> list[tuple[control.StateSpace, ReductionInfo]]:
     if refine and numerator != "ls":
         raise ValueError("refine=True needs numerator='ls' (the pole refinement optimises "
                          "the least-squares numerator's MSE)")
     if ga_init not in nums.GA_INITS:
         raise ValueError(f"ga_init must be one of {nums.GA_INITS}, got {ga_init!r}")
     res = hcpe(ss, numerator=numerator, method=method, feedthrough=feedthrough,
-               min_order=order, **hc_options)
-    if res.prep.n_kept >= order:
-        raise ValueError(f"order must exceed the {res.prep.n_kept} poles on the imaginary "
-                         f"axis, which are always kept; got {order}")
-    info = ReductionInfo(method=method, numerator=numerator,
-                         stabilizing_gain=res.stabilizing_gain, hierarchy=res)
-    if numerator == "ga":
-        model, info.ga = res.ga(order, init=ga_init, seed=seed, popsize=popsize,
-                                maxiter=maxiter)
-        return model, info
-    if not refine:
-        return res.model(order), info
-    model, mse0, mse1 = refined_model(res, order, feedthrough=feedthrough)
-    info.refine_mse = (mse0, mse1)
-    return model, info
+               min_order=min(orders), **hc_options)
+    n_kept = res.prep.n_kept
+    out = []
+    for order in orders:
+        if n_kept >= order:
+            raise ValueError(f"order must exceed the {n_kept} unstable or imaginary-axis "
+                             f"poles, which are always kept; got {order}")
+        info = ReductionInfo(method=method, numerator=numerator, order=order,
+                             kept_poles=res.kept_poles, stabilizing_gain=res.stabilizing_gain,
+                             hierarchy=res)
+        if numerator == "ga":
+            model, info.ga = res.ga(order, init=ga_init, seed=seed, popsize=popsize,
+                                    maxiter=maxiter)
+        elif refine:
+            ref = refine_best(res, order, feedthrough=feedthrough)
+            model, info.refine_mse = ref.model, (ref.mse_start, ref.mse)
+            info.refine_start, info.refine_dc_change = ref.start, ref.dc_change
+        else:
+            model = res.model(order)
+        model = res.exact_order(model, order)
+        info.step_mse, info.rel_step_mse = _errors(res, model)
+        if numerator in ("pade", "ga"):
+            _check_quality(res, model, order, numerator, info, method)
+        out.append((model, info))
+    return out
 
 
-def _like(red: control.StateSpace, sys: control.StateSpace | control.TransferFunction):
-    """Return ``red`` as the type of ``sys`` with ``sys``'s labels and sampling time."""
+def _errors(res: HCPEResult, model: control.StateSpace) -> tuple[float, float]:
+    """Step MSE of ``model`` against the original on the clustering grid, and relative."""
+    prep = res.prep
+    y = step_response(*(np.asarray(getattr(model, k), dtype=float) for k in "ABCD"), prep.t)
+    with np.errstate(over="ignore", invalid="ignore"):
+        mse = float(np.mean((y - prep.y) ** 2))
+    scale = float(np.mean(prep.y ** 2))
+    mse = mse if np.isfinite(mse) else np.inf
+    return mse, (mse / scale if scale > 0 else np.inf)
+
+
+def _check_quality(res: HCPEResult, model: control.StateSpace, order: int, numerator: str,
+                   info: ReductionInfo, method: str) -> None:
+    problems = []
+    n_new = int(np.sum(kept_mask(np.linalg.eigvals(model.A)))) - res.prep.n_kept
+    if n_new > 0:
+        problems.append(f"it has {n_new} unstable pole(s) the original does not have")
+    if info.rel_step_mse >= 1:
+        problems.append(f"its relative step MSE is {info.rel_step_mse:.3g} (>= 1: worse than "
+                        "the zero model)")
+    if order - 1 > res.prep.n_kept:
+        try:
+            lower = _errors(res, res.exact_order(res.model(order - 1), order - 1))[0]
+        except ValueError:
+            lower = None
+        if lower is not None and info.step_mse > lower:
+            problems.append(f"its step MSE {info.step_mse:.3e} is above the {lower:.3e} of the "
+                            f"Pade model of order {order - 1}")
+    if not problems:
+        return
+    text = (f"{method}-{numerator} at order {order}: " + "; ".join(problems)
+            + ". Use numerator='ls' (optionally with refine=True) for the least-squares "
+            "step-MSE numerator")
+    info.warnings.append(text)
+    warnings.warn(text, ReductionQualityWarning, stacklevel=4)
+
+
+def _name(sys: control.StateSpace | control.TransferFunction, tag: str, order: int) -> str:
+    base = str(sys.name).split("$")[0]
+    suffix = f"{tag}_r{order}"
+    return suffix if not base or _DEFAULT_NAME.fullmatch(base) else f"{base}_{suffix}"
+
+
+def _like(red: control.StateSpace, sys: control.StateSpace | control.TransferFunction,
+          tag: str, order: int):
+    """Return ``red`` as the type of ``sys`` with ``sys``'s labels, sampling time and name."""
+    name = _name(sys, tag, order)
     red = control.ss(red.A, red.B, red.C, red.D, sys.dt, inputs=sys.input_labels,
-                     outputs=sys.output_labels)
+                     outputs=sys.output_labels, name=name)
     if isinstance(sys, control.TransferFunction):
-        return control.tf(red)
+        red = control.tf(red)
+        red.name = name
     return red

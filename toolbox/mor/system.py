@@ -9,7 +9,6 @@ an optional stabilising state feedback, and the exact step response on the time 
 from __future__ import annotations
 
 import numbers
-import warnings
 from dataclasses import dataclass, field
 
 import control
@@ -54,13 +53,102 @@ def as_statespace(sys: object, name: str = "sys") -> control.StateSpace:
     elif isinstance(sys, control.StateSpace):
         ss = sys
         for mat in "ABCD":
-            if not np.all(np.isfinite(getattr(ss, mat))):
+            value = np.asarray(getattr(ss, mat))
+            if np.iscomplexobj(value) and np.any(value.imag != 0):
+                raise ValueError(f"{name}: matrix {mat} is complex; only real systems can be "
+                                 "reduced")
+            if not np.all(np.isfinite(value)):
                 raise ValueError(f"{name}: matrix {mat} has NaN or Inf entries; "
                                  "all entries must be finite")
     else:
         raise TypeError(f"{name} must be a control.TransferFunction or control.StateSpace, "
                         f"got {type(sys).__name__}")
     return ss
+
+
+def from_arrays(A: object, B: object, C: object, D: object = None, E: object = None, *,
+                name: str = "sys") -> control.StateSpace:
+    """A validated ``control.StateSpace`` from matrices, descriptor form ``E x' = A x + B u``
+    included.
+
+    Every matrix must be real and finite (complex entries are refused, not cast). An
+    invertible ``E`` gives the equivalent standard system ``(E^-1 A, E^-1 B, C, D)``, which
+    has the same transfer function ``C (sE - A)^-1 B + D``. A singular ``E`` (algebraic
+    equations, infinite or impulsive modes) is refused: eliminate the algebraic states first
+    so that ``E`` is invertible.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ss = from_arrays([[-2.0]], [[2.0]], [[1.0]], E=[[2.0]])   # 2 x' = -2 x + 2 u
+    >>> ss.A.tolist(), ss.B.tolist()
+    ([[-1.0]], [[1.0]])
+    """
+    mats = {}
+    for key, value in (("A", A), ("B", B), ("C", C), ("D", D), ("E", E)):
+        if value is None:
+            continue
+        arr = np.asarray(value)
+        if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
+            raise TypeError(f"{name}: matrix {key} must be numeric, got dtype {arr.dtype}")
+        if np.iscomplexobj(arr) and np.any(arr.imag != 0):
+            raise ValueError(f"{name}: matrix {key} is complex; only real systems can be "
+                             "reduced")
+        arr = np.atleast_2d(np.real(arr).astype(float))
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name}: matrix {key} has NaN or Inf entries; all entries must "
+                             "be finite")
+        mats[key] = arr
+    a, b, c = mats["A"], mats["B"], mats["C"]
+    n = a.shape[0]
+    if a.shape != (n, n) or b.shape[0] != n or c.shape[1] != n:
+        raise ValueError(f"{name}: inconsistent shapes A {a.shape}, B {b.shape}, C {c.shape}; "
+                         "need A (n, n), B (n, m), C (p, n)")
+    d = mats.get("D", np.zeros((c.shape[0], b.shape[1])))
+    if d.shape != (c.shape[0], b.shape[1]):
+        raise ValueError(f"{name}: D has shape {d.shape}, need {(c.shape[0], b.shape[1])}")
+    if "E" in mats:
+        e = mats["E"]
+        if e.shape != (n, n):
+            raise ValueError(f"{name}: E has shape {e.shape}, need {(n, n)} like A")
+        rank = np.linalg.matrix_rank(e)
+        if rank < n:
+            raise ValueError(f"{name}: the descriptor matrix E is singular (rank {rank} < {n}): "
+                             "the model has algebraic equations; eliminate the algebraic "
+                             "states (solve their equations and substitute) so that E is "
+                             "invertible, then pass A, B, C, D (and E)")
+        a, b = np.linalg.solve(e, a), np.linalg.solve(e, b)
+    return control.ss(a, b, c, d)
+
+
+def d2c(sys: control.StateSpace) -> control.StateSpace:
+    """Continuous-time model whose zero-order-hold sampling is ``sys``.
+
+    The inverse of ``control.sample_system(..., method="zoh")``, through the matrix
+    logarithm of ``[[Ad, Bd], [0, I]]``; refused when ``Ad`` has a pole on the negative
+    real axis or at 0 (no real continuous-time model samples to it).
+
+    Examples
+    --------
+    >>> import control
+    >>> g = control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    >>> gc = d2c(control.sample_system(g, 0.1))
+    >>> round(float(gc.A[0, 0]), 10), gc.dt
+    (-1.0, 0)
+    """
+    sys = as_statespace(sys)
+    if not is_discrete(sys) or sys.dt is True:
+        raise ValueError(f"sys must be discrete-time with a numeric sampling time, got "
+                         f"dt={sys.dt!r}")
+    lam = np.linalg.eigvals(sys.A)
+    if np.any((np.abs(lam.imag) <= 1e-12) & (lam.real <= 0)):
+        raise ValueError("sys has a pole on the negative real axis or at 0: no real "
+                         "continuous-time model samples to it (zero-order hold)")
+    n, m = sys.B.shape
+    M = np.block([[sys.A, sys.B], [np.zeros((m, n)), np.eye(m)]])
+    L = np.real(sla.logm(M)) / sys.dt
+    return control.ss(L[:n, :n], L[:n, n:], sys.C, sys.D, inputs=sys.input_labels,
+                      outputs=sys.output_labels)
 
 
 def check_order(order: object, n: int) -> int:
@@ -100,15 +188,18 @@ class PreparedSystem:
         One pole per clustering unit: real poles, and complex pairs by their member with
         positive imaginary part.
     kept : np.ndarray
-        Poles on the imaginary axis (never clustered), full list with conjugates.
+        Poles kept exactly (never clustered): on the imaginary axis or unstable, full list
+        with conjugates.
     kept_ss : control.StateSpace or None
-        The additive part of the model that carries the kept poles (retained exactly).
+        The additive part of the model that carries the kept poles (retained exactly; the
+        stable/unstable decomposition of SLICOT's ``AB09MD``).
     t, y : np.ndarray
         Time grid and exact step responses ``(len(t), p, m)`` of ``ss``.
     y_kept : np.ndarray
         Step response of ``kept_ss`` (zeros when nothing is kept).
     stabilizing_gain : np.ndarray or None
-        State feedback ``u = -K x + v`` applied first when the plant was unstable.
+        State feedback ``u = -K x + v`` applied first, only when asked for
+        (``stabilize_with``).
     """
 
     ss: control.StateSpace
@@ -195,9 +286,28 @@ def stabilize(ss: control.StateSpace, gain: object = "lqr") -> tuple[control.Sta
     return cl, K
 
 
-def prepare(sys: control.StateSpace, *, t: object = None, stabilize_with: object = "lqr",
+def kept_mask(poles: np.ndarray) -> np.ndarray:
+    """True for poles kept exactly by the clustering methods: unstable or on the imaginary
+    axis (within the relative ``AXIS_TOL``).
+
+    Examples
+    --------
+    >>> kept_mask(np.array([1.0, 0.0, -2.0, 3j])).tolist()
+    [True, True, False, True]
+    """
+    poles = np.asarray(poles, dtype=complex)
+    return (np.real(poles) > 0) | _is_axis(poles)
+
+
+def prepare(sys: control.StateSpace, *, t: object = None, stabilize_with: object = None,
             n_points: int = 2001) -> PreparedSystem:
-    """Validate, stabilise if needed, split off imaginary-axis poles, and simulate.
+    """Validate, split off the kept (unstable and imaginary-axis) poles, and simulate.
+
+    By default an unstable plant is decomposed additively, ``G = G_stable + G_kept``
+    (ordered Schur form and a Sylvester equation, as SLICOT's ``AB09MD``); ``G_kept`` is
+    retained exactly and only ``G_stable`` is clustered, so the reduced model approximates
+    the plant itself. With ``stabilize_with`` (``"lqr"`` or a gain ``K``) an unstable plant
+    is first closed by ``u = -K x + v`` and the closed loop is reduced instead.
 
     Examples
     --------
@@ -205,40 +315,44 @@ def prepare(sys: control.StateSpace, *, t: object = None, stabilize_with: object
     >>> p = prepare(control.ss(control.tf([1], [1, 3, 2])))
     >>> sorted(p.units.real.tolist())
     [-2.0, -1.0]
+    >>> prepare(control.ss(control.tf([1], [1, 1, -2]))).kept.real.tolist()   # (s-1)(s+2)
+    [1.0]
     """
     if is_discrete(sys):
         raise ValueError("sys is discrete-time; pole clustering is defined here for "
                          "continuous-time models. Use method='bt', 'spa' or 'hankel' "
-                         "(which reduce discrete models in discrete time) or convert with "
-                         "control.sample_system's inverse (d2c) first")
+                         "(which reduce discrete models in discrete time), or convert it to "
+                         "continuous time first with toolbox.mor.system.d2c (the inverse of "
+                         "control.sample_system's zero-order hold)")
     gain = None
     poles = np.linalg.eigvals(sys.A)
-    unstable = (np.real(poles) > 0) & ~_is_axis(poles)
-    if np.any(unstable):
+    if stabilize_with is not None and np.any((np.real(poles) > 0) & ~_is_axis(poles)):
         sys, gain = stabilize(sys, stabilize_with)
-        warnings.warn("the plant is unstable: it was stabilised by state feedback u = -K x + v "
-                      "and the closed loop from v is reduced (see stabilizing_gain)",
-                      UserWarning, stacklevel=3)
         poles = np.linalg.eigvals(sys.A)
-    axis = _is_axis(poles)
-    kept = poles[axis]
-    rest = poles[~axis]
+    keep = kept_mask(poles)
+    kept = poles[keep]
+    rest = poles[~keep]
+    if rest.size == 0:
+        raise ValueError(f"sys: all {poles.size} poles are unstable or on the imaginary axis, "
+                         "and those are kept exactly: nothing is left to cluster "
+                         "(use method='bt' or 'spa', or pass stabilize='lqr')")
     units = np.concatenate([np.real(rest[np.imag(rest) == 0]), rest[np.imag(rest) > 0]])
     t = default_time_grid(rest, n_points) if t is None else check_time_grid(t)
     A, B, C, D = (np.asarray(getattr(sys, k), dtype=float) for k in "ABCD")
-    y = step_response(A, B, C, D, t)
     if not kept.size:
+        y = step_response(A, B, C, D, t)
         return PreparedSystem(ss=sys, units=units, kept=kept, kept_ss=None, t=t, y=y,
                               y_kept=np.zeros_like(y), stabilizing_gain=gain)
-    kept_ss, rest = _split_kept(A, B, C)
+    kept_ss, rest_m = _split_kept(A, B, C)
     y_kept = step_response(kept_ss.A, kept_ss.B, kept_ss.C, np.zeros_like(D), t)
+    y = step_response(*rest_m, D, t) + y_kept
     return PreparedSystem(ss=sys, units=units, kept=kept, kept_ss=kept_ss, t=t, y=y,
-                          y_kept=y_kept, stabilizing_gain=gain, rest_matrices=rest)
+                          y_kept=y_kept, stabilizing_gain=gain, rest_matrices=rest_m)
 
 
 def _split_kept(A: np.ndarray, B: np.ndarray, C: np.ndarray):
-    """Additive split G = G_axis + G_rest by an ordered Schur form and a Sylvester solve."""
-    T, Z, sdim = sla.schur(A, output="real", sort=lambda re, im: abs(re) <= AXIS_TOL *
+    """Additive split G = G_kept + G_rest by an ordered Schur form and a Sylvester solve."""
+    T, Z, sdim = sla.schur(A, output="real", sort=lambda re, im: re >= -AXIS_TOL *
                            max(1.0, np.hypot(re, im)))
     k = sdim
     T11, T12, T22 = T[:k, :k], T[:k, k:], T[k:, k:]
