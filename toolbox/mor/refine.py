@@ -63,18 +63,69 @@ def _from_params(x: np.ndarray, is_pair: np.ndarray) -> np.ndarray:
 
 
 def _basis(units: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Step-response columns of distinct poles and each column's DC gain (``-1/p``)."""
+    """Step-response columns of distinct poles and each column's DC gain (``-1/p``).
+
+    The step response of ``1/(s-p)`` is ``(exp(p t) - 1) / p``, evaluated in real
+    arithmetic (``exp``, ``cos``, ``sin`` of real arguments).
+    """
     cols, dc = [], []
     for p in units:
-        phi = np.expm1(p * t) / p
-        g = -1.0 / p
-        if p.imag == 0:
-            cols.append(phi.real[:, None])
-            dc.append([g.real])
-        else:
-            cols.append(np.column_stack([phi.real, phi.imag]))
-            dc.append([g.real, g.imag])
+        a, b = p.real, p.imag
+        if b == 0:
+            cols.append((np.expm1(a * t) / a)[:, None])
+            dc.append([-1.0 / a])
+            continue
+        e = np.exp(a * t)
+        re, im = e * np.cos(b * t) - 1.0, e * np.sin(b * t)
+        inv = 1.0 / p  # (re + j im) * inv
+        cols.append(np.column_stack([re * inv.real - im * inv.imag,
+                                     re * inv.imag + im * inv.real]))
+        dc.append([-inv.real, -inv.imag])
     return np.hstack(cols), np.concatenate(dc)
+
+
+def _project(M: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least squares ``M x = Y`` with equilibrated columns; also an orthonormal basis of
+    ``range(M)`` (Householder QR, SVD where ``M`` is numerically rank-deficient)."""
+    if M.shape[1] == 0:
+        return np.zeros((0, Y.shape[1])), np.zeros((M.shape[0], 0))
+    scale = np.linalg.norm(M, axis=0)
+    scale[scale == 0] = 1.0
+    Ms = M / scale
+    Q, R = np.linalg.qr(Ms)
+    diag = np.abs(np.diag(R))
+    if diag.min() > 1e-12 * diag.max():
+        return np.linalg.solve(R, Q.T @ Y) / scale[:, None], Q
+    U, sv, Vh = np.linalg.svd(Ms, full_matrices=False)
+    keep = sv > 1e-12 * sv[0]
+    x = Vh[keep].T @ ((U[:, keep].T @ Y) / sv[keep, None])
+    return x / scale[:, None], U[:, keep]
+
+
+def _fit(Phi: np.ndarray, a: np.ndarray, target: nums.FitTarget, feedthrough: bool,
+         dc: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """``(theta, d, Q, w)``: the numerator, an orthonormal basis ``Q`` of the reduced
+    least-squares problem's columns, and the column ``w`` through which the DC row enters
+    the residual's derivative (``None`` without a DC constraint); see :func:`refine_poles`."""
+    y, d = target.y, target.d
+    N = y.shape[0]
+    if dc is None:
+        if feedthrough:
+            sol, Q = _project(np.column_stack([Phi, np.ones(N)]), y)
+            return sol[:-1], sol[-1], Q, None
+        theta, Q = _project(Phi, y - d[None, :])
+        return theta, d.copy(), Q, None
+    if feedthrough:
+        theta, Q = _project(Phi - a[None, :], y - dc[None, :])
+        return theta, dc - a @ theta, Q, np.ones(N)
+    rhs = dc - d
+    k = int(np.argmax(np.abs(a)))
+    rest = np.delete(np.arange(a.size), k)
+    y0 = y - d[None, :] - np.outer(Phi[:, k], rhs / a[k])
+    theta = np.empty((a.size, y.shape[1]))
+    theta[rest], Q = _project(Phi[:, rest] - np.outer(Phi[:, k], a[rest] / a[k]), y0)
+    theta[k] = (rhs - a[rest] @ theta[rest]) / a[k]
+    return theta, d.copy(), Q, Phi[:, k] / a[k]
 
 
 def constrained_fit(Phi: np.ndarray, a: np.ndarray, target: nums.FitTarget, *,
@@ -95,32 +146,20 @@ def constrained_fit(Phi: np.ndarray, a: np.ndarray, target: nums.FitTarget, *,
     >>> round(float(a @ th[:, 0]), 12)
     2.0
     """
-    if dc is None:
-        return nums.least_squares(Phi, target, feedthrough=feedthrough)
-    y = target.y
-    if feedthrough:
-        theta = nums._lstsq(Phi - a[None, :], y - dc[None, :])
-        return theta, dc - a @ theta
-    d = target.d
-    rhs = dc - d
-    k = int(np.argmax(np.abs(a)))
-    rest = np.delete(np.arange(a.size), k)
-    y0 = y - d[None, :] - np.outer(Phi[:, k], rhs / a[k])
-    theta = np.empty((a.size, y.shape[1]))
-    if rest.size:
-        M = Phi[:, rest] - np.outer(Phi[:, k], a[rest] / a[k])
-        theta[rest] = nums._lstsq(M, y0)
-        theta[k] = (rhs - a[rest] @ theta[rest]) / a[k]
-    else:
-        theta[k] = rhs / a[k]
-    return theta, d.copy()
+    theta, d, _, _ = _fit(Phi, a, target, feedthrough, dc)
+    return theta, d
 
 
 def refine_poles(units: np.ndarray, t: np.ndarray, target: nums.FitTarget, *,
-                 feedthrough: bool = False, max_nfev: int = 400, dc: np.ndarray | None = None,
+                 feedthrough: bool = False, max_nfev: int = 150, dc: np.ndarray | None = None,
                  slowest: float | None = None, fastest: float | None = None,
                  margin: float = MARGIN) -> tuple[np.ndarray, float, float]:
     """Minimise the LS step MSE over the reduced poles, starting at ``units``.
+
+    Variable projection: the residual is that of the (DC-constrained) least-squares
+    numerator for the current poles, and its Jacobian is Kaufman's approximation
+    ``J_k = -(I - Q Q') (dPhi/dx_k theta - w (da/dx_k . theta))``, ``a`` the columns' DC
+    gains and ``w`` the column through which the eliminated unknown enters.
 
     Parameters
     ----------
@@ -163,12 +202,47 @@ def refine_poles(units: np.ndarray, t: np.ndarray, target: nums.FitTarget, *,
     units = np.asarray(units, dtype=complex)
     is_pair = units.imag != 0
     is_rate = np.concatenate([[True, False] if pr else [True] for pr in is_pair])
+    cache: dict[bytes, tuple] = {}
+
+    def solve(x: np.ndarray) -> tuple:
+        key = x.tobytes()
+        if key not in cache:
+            cache.clear()
+            poles = _from_params(x, is_pair)
+            Phi, a = _basis(poles, t)
+            theta, d, Q, w = _fit(Phi, a, target, feedthrough, dc)
+            res = (target.y - Phi @ theta - d[None, :]).ravel()
+            if not np.all(np.isfinite(res)):
+                res = np.full(res.size, 1e150)
+            cache[key] = (poles, theta, Q, w, res)
+        return cache[key]
 
     def residual(x: np.ndarray) -> np.ndarray:
-        Phi, a = _basis(_from_params(x, is_pair), t)
-        theta, d = constrained_fit(Phi, a, target, feedthrough=feedthrough, dc=dc)
-        res = (target.y - Phi @ theta - d[None, :]).ravel()
-        return res if np.all(np.isfinite(res)) else np.full(res.size, 1e150)
+        return solve(x)[4]
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        poles, theta, Q, w, _ = solve(x)
+        cols = []
+        col = 0
+        for p in poles:
+            ept = np.exp(p * t)
+            dphi = (t * ept - (ept - 1.0) / p) / p        # d/dp of (exp(p t) - 1) / p
+            width = 1 if p.imag == 0 else 2
+            th = theta[col:col + width]
+            for dp in ((p.real,) if width == 1 else (p.real, 1j * p.imag)):
+                g, ga = dphi * dp, dp / p ** 2           # d column, d DC gain (-1/p)
+                if width == 1:
+                    v = np.outer(g.real, th[0])
+                    dd = ga.real * th[0]
+                else:
+                    v = np.outer(g.real, th[0]) + np.outer(g.imag, th[1])
+                    dd = ga.real * th[0] + ga.imag * th[1]
+                if w is not None:
+                    v = v - np.outer(w, dd)
+                cols.append(-(v - Q @ (Q.T @ v)).ravel())
+            col += width
+        J = np.column_stack(cols)
+        return J if np.all(np.isfinite(J)) else np.nan_to_num(J, posinf=0.0, neginf=0.0)
 
     x0 = _to_params(units)
     span = np.log(1e3)
@@ -180,8 +254,9 @@ def refine_poles(units: np.ndarray, t: np.ndarray, target: nums.FitTarget, *,
     x0 = np.clip(x0, lo + 1e-12 * np.abs(lo), hi - 1e-12 * np.abs(hi))
     r0 = residual(x0)
     mse0 = float(np.mean(r0 * r0))
-    sol = _trust_region(residual, x0, bounds=(lo, hi), method="trf", x_scale="jac",
-                        max_nfev=max_nfev, xtol=1e-12, ftol=1e-14, gtol=1e-14)
+    sol = _trust_region(residual, x0, jac=jacobian, bounds=(lo, hi), method="trf",
+                        x_scale="jac", max_nfev=max_nfev, xtol=1e-12, ftol=1e-12,
+                        gtol=1e-12)
     mse1 = float(np.mean(sol.fun * sol.fun))
     if np.isfinite(mse1) and mse1 < mse0:
         return _from_params(sol.x, is_pair), mse0, mse1
@@ -245,7 +320,7 @@ def _dc_change(model: control.StateSpace, prep) -> float:
 
 def refine_best(result, order: int, *, feedthrough: bool = False,
                 starts: tuple[str, ...] = STARTS, margin: float = MARGIN,
-                max_nfev: int = 400) -> Refinement:
+                max_nfev: int = 150) -> Refinement:
     """Refine the poles of level ``order`` and of BT and SPA; return the best model.
 
     ``result`` is an :class:`~toolbox.mor.hcpe.HCPEResult` built with ``numerator="ls"``.
