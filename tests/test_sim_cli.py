@@ -46,7 +46,8 @@ def test_simulate_lqr_balances_and_matches_riccati(capsys):
 @pytest.mark.parametrize("argv, exc, match", [
     (["linearize", "pendulum"], ValueError, "known plants: arena, building, cartpole"),
     (["linearize", "cartpole", "--param", "mass=3"], TypeError, "allowed: .*m_c"),
-    (["simulate", "diffdrive"], ValueError, "no LQR design"),
+    (["simulate", "diffdrive", "--controller", "fuzzy"], ValueError,
+     "allowed: computed-torque, lqr, agent:DIR"),
     (["simulate", "cartpole", "--seconds", "-1"], ValueError, "--seconds -1.0"),
 ])
 def test_user_mistakes_raise_with_a_message(argv, exc, match):

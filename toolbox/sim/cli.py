@@ -1,16 +1,18 @@
-"""``toolbox linearize`` and ``toolbox simulate``: MuJoCo plants from the command line."""
+"""``toolbox linearize`` and ``toolbox simulate``: MuJoCo plants from the command line.
+
+MuJoCo is imported only inside the commands, after ``--render`` has chosen the OpenGL backend
+(:func:`toolbox.sim.video.gl_backend`), because MuJoCo reads ``MUJOCO_GL`` when it is imported.
+"""
 
 from __future__ import annotations
 
 import argparse
-import math
 from typing import Any
 
 import numpy as np
 
 from toolbox.cli import emit_json
-from toolbox.sim.linearize import linearize, linearize_discrete
-from toolbox.sim.loading import twin
+from toolbox.sim import video
 
 
 def _param(text: str) -> tuple[str, float]:
@@ -30,9 +32,12 @@ def twin_agreement(plant: str, sys: Any) -> dict[str, float] | None:
 
     Examples
     --------
+    >>> from toolbox.sim.linearize import linearize
     >>> twin_agreement("cartpole", linearize("cartpole"))["max_rel_error_A"] < 1e-6
     True
     """
+    from toolbox.sim.loading import twin
+
     module = twin(plant)
     if module is None:
         return None
@@ -49,6 +54,8 @@ def twin_agreement(plant: str, sys: Any) -> dict[str, float] | None:
 
 
 def _linearize(args: argparse.Namespace) -> int:
+    from toolbox.sim.linearize import linearize, linearize_discrete
+
     params = dict(args.param or [])
     fun = linearize_discrete if args.discrete else linearize
     sys = fun(args.plant, **params)
@@ -70,41 +77,45 @@ def _linearize(args: argparse.Namespace) -> int:
     return 0
 
 
-def _render(plant: str, state: np.ndarray, path: str) -> None:
-    import matplotlib.pyplot as plt
-    import mujoco
+def _watch(args: argparse.Namespace) -> Any:
+    """Run ``args.controller`` on ``args.plant`` (see :mod:`toolbox.sim.watch`)."""
+    from toolbox.sim import watch
 
-    from toolbox.sim.loading import load_model
-
-    model = load_model(plant)
-    data = mujoco.MjData(model)
-    data.qpos[:], data.qvel[:] = state[:model.nq], state[model.nq:]
-    mujoco.mj_forward(model, data)
-    try:
-        renderer = mujoco.Renderer(model, 480, 640)
-    except (AttributeError, RuntimeError, mujoco.FatalError) as exc:  # no OpenGL context
-        raise ValueError(f"--render {path!r} needs an OpenGL context (MUJOCO_GL=egl): "
-                         f"{' '.join(str(exc).split())}") from None
-    renderer.update_scene(data, camera=0 if model.ncam else -1)
-    plt.imsave(path, renderer.render())
-    renderer.close()
+    allowed = watch.CONTROLLERS.get(args.plant)
+    if allowed is None:
+        raise ValueError(f"plant {args.plant!r} cannot be simulated; allowed: "
+                         f"{', '.join(watch.CONTROLLERS)}")
+    controller = args.controller or allowed[0]
+    kind, _, folder = controller.partition(":")
+    if (kind == "agent" and not folder) or (kind != "agent" and controller not in allowed):
+        raise ValueError(f"--controller {controller!r} is not allowed for {args.plant}; "
+                         f"allowed: {', '.join(allowed)}")
+    seconds = args.seconds if args.seconds is not None else (60.0 if args.plant == "arena"
+                                                             else 10.0)
+    if args.theta0 is not None and args.plant not in ("cartpole", "triple_pendulum"):
+        raise ValueError(f"--theta0 does not apply to {args.plant} (it has no pole); allowed "
+                         "with: cartpole, triple_pendulum")
+    if args.plant == "diffdrive":
+        return controller, watch.robot("agent" if kind == "agent" else controller,
+                                       seconds=seconds, seed=args.seed, folder=folder or None)
+    if args.plant == "arena":
+        return controller, watch.arena(seconds=seconds, seed=args.seed)
+    if kind == "agent":
+        return controller, watch.hdp_agent(folder, seconds=seconds, seed=args.seed,
+                                           theta0_deg=args.theta0)
+    return controller, watch.lqr(args.plant, seconds=seconds, seed=args.seed,
+                                 theta0_deg=args.theta0)
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from toolbox.sim.closed_loop import initial_state, lqr_rollout
-
-    if not math.isfinite(args.seconds):
-        raise ValueError(f"--seconds {args.seconds!r} must be finite")
-    x0 = initial_state(args.plant, args.seed)
-    run = lqr_rollout(args.plant, x0, args.seconds)
+    video.check_args(args)
+    controller, run = _watch(args)
+    rendered = None
     if args.render:
-        _render(args.plant, run.states[-1], args.render)
-    final = run.states[-1]
-    report = {"plant": args.plant, "controller": args.controller, "seconds": args.seconds,
-              "seed": args.seed, "x0": x0, "final_state_norm": float(np.linalg.norm(final)),
-              "max_abs_input": float(np.abs(run.inputs).max()), "cost": run.cost,
-              "riccati_value": run.predicted, "cost_ratio": run.cost / run.predicted,
-              "saturated_steps": run.saturated, "render": args.render}
+        rendered = run.write(args.render, fps=args.fps, width=args.width, height=args.height)
+    seconds = (len(run.qpos) - 1) * run.dt
+    report = {"plant": args.plant, "controller": controller, "seconds": seconds,
+              "seed": args.seed, **run.report, "render": rendered}
     if args.json:
         emit_json(report)
     else:
@@ -130,11 +141,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     lin.add_argument("--discrete", action="store_true", help="discrete, one MuJoCo step")
     lin.add_argument("--json", action="store_true", help="print one JSON object")
     lin.set_defaults(func=_linearize)
-    sim = subparsers.add_parser("simulate", help="run a MuJoCo closed loop")
-    sim.add_argument("plant", help="cartpole, triple_pendulum or building")
-    sim.add_argument("--controller", choices=["lqr"], default="lqr")
-    sim.add_argument("--seconds", type=float, default=10.0)
-    sim.add_argument("--seed", type=int, default=0)
-    sim.add_argument("--render", metavar="FILE", help="PNG of the final frame (needs OpenGL)")
+    sim = subparsers.add_parser("simulate", help="run a MuJoCo closed loop (and watch it)")
+    sim.add_argument("plant", help="cartpole, triple_pendulum, building, diffdrive or arena")
+    sim.add_argument("--controller", default=None,
+                     help="cartpole: lqr or agent:DIR (an HDP-family agent of toolbox train "
+                     "cartpole --save DIR); triple_pendulum, building: lqr; diffdrive: "
+                     "computed-torque, lqr or agent:DIR (a value-gradient agent of toolbox "
+                     "train diffdrive --save DIR); arena: fuzzy (default: the first named)")
+    sim.add_argument("--seconds", type=float, default=None,
+                     help="simulated seconds (default 10; arena 60, ending at the goal)")
+    sim.add_argument("--seed", type=int, default=0,
+                     help="seed of the initial tilt's sign, the robot's disturbance or the "
+                     "arena's start heading (default 0)")
+    sim.add_argument("--theta0", type=float, default=None, metavar="DEG",
+                     help="cartpole, triple_pendulum: initial tilt of the (first) pole in "
+                     "degrees, signed (default: 5 degrees, sign drawn from --seed)")
+    video.add_options(sim)
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.set_defaults(func=_simulate)

@@ -420,8 +420,9 @@ def add_options(parser: Any, what: str = "the run") -> None:
 
 
 def check_args(args: Any) -> None:
-    """Check ``--render``/``--fps``/``--width``/``--height`` before a run, and choose the OpenGL
-    backend (so a run is not wasted on a file that cannot be written).
+    """Check ``--render``/``--fps``/``--width``/``--height`` before a run, choose the OpenGL
+    backend and make one small context with it (so a run is not wasted on a file that cannot be
+    written).
 
     Examples
     --------
@@ -430,7 +431,15 @@ def check_args(args: Any) -> None:
     """
     if getattr(args, "render", None) is None:
         return
+    from toolbox.base import check_output_file
+
     check_path(args.render)
-    fps = int(args.fps) if float(args.fps).is_integer() else args.fps
-    check_options(fps, args.width, args.height, args.render)
-    gl_backend()
+    check_options(args.fps, args.width, args.height, args.render)
+    check_output_file(args.render, "--render", overwrite=True)
+    try:
+        gl_backend()
+        import mujoco
+
+        renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 16, 16).close()
+    except ValueError as exc:
+        raise ValueError(f"--render {args.render!r} needs an OpenGL context: {exc}") from None
