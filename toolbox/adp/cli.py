@@ -1,88 +1,41 @@
-"""``toolbox train PLANT`` and ``toolbox evaluate DIR``: the HDP family from the command line.
+"""The HDP family on the command line: ``toolbox sweep``, and what ``toolbox train`` and
+``toolbox evaluate`` (:mod:`toolbox.train_cli`) hand to it.
+
+:mod:`toolbox.train_cli` parses ``train`` for every family, refuses the options this family does
+not read (:data:`TRAIN_OPTIONS`) and calls :func:`train_command`; ``evaluate`` calls
+:func:`evaluate_command` for a folder the HDP family saved.
 
 Examples
 --------
 >>> import argparse
 >>> parser = argparse.ArgumentParser()
 >>> register(parser.add_subparsers(dest="command"))
->>> args = parser.parse_args(["train", "cartpole", "--algo", "nshdp", "--lambda", "0.9"])
->>> args.algo, args.lam
-('nshdp', 0.9)
-
-``train`` is one command for every learner: :func:`family_of` hands maze plants to
-:mod:`toolbox.mazes.cli` and value-gradient algorithms to :mod:`toolbox.vgl.cli`, whose
-``train_command(args)`` read the same parsed options (refusing, with :func:`refuse_options`,
-those they do not use); ``evaluate`` reads the family from the saved folder.
+>>> args = parser.parse_args(["sweep", "cartpole", "--algos", "adhdp,nshdp", "--runs", "4"])
+>>> [(c.algo, c.runs, c.options) for c in sweep_cells(args)]
+[('adhdp', 4, {}), ('nshdp', 4, {'lam': 0.95})]
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import math
+import time
 from typing import Any
 
 from toolbox.adp import ALGORITHMS, io, make_agent, make_config, runner, tasks
 from toolbox.adp.common import check_fraction
 from toolbox.adp.noise import Noise
+from toolbox.base import Interrupted, attempt_write, count, emit_json
 
 _LAMBDA_ALGOS = ("hdp-lambda", "nshdp")
 
-#: Algorithms of the value-gradient family (:mod:`toolbox.vgl`); ``train`` hands them over.
-VGL_ALGOS = ("dhp", "vgl", "nsvgl", "snvgl", "torque")
-#: Plants whose ``train`` is the mazes' (:mod:`toolbox.mazes.cli`), whatever the algorithm.
-MAZE_PLANTS = ("maze2d", "maze3d")
-
-#: ``train`` options by destination name -> flag, for :func:`refuse_options`.
-OPTION_FLAGS = {"lam": "--lambda", "gamma": "--gamma", "lr_critic": "--lr-critic",
-                "lr_actor": "--lr-actor", "runs": "--runs", "noise": "--noise",
-                "success_steps": "--success-steps", "max_trials": "--max-trials",
-                "episodes": "--episodes", "layout": "--layout", "planning_steps": "--planning-steps",
-                "net": "--net", "no_theta": "--no-theta", "rho": "--rho",
-                "iterations": "--iterations", "save": "--save", "engine": "--engine"}
-
-#: The options the HDP family (this module) reads.
-HDP_OPTIONS = ("lam", "gamma", "lr_critic", "lr_actor", "runs", "noise", "success_steps",
-               "max_trials", "save", "engine")
-
-
-def refuse_options(args: argparse.Namespace, allowed: tuple[str, ...], family: str) -> None:
-    """Raise ``ValueError`` naming the first ``train`` option given that ``family`` does not read.
-
-    Examples
-    --------
-    >>> ns = argparse.Namespace(**{k: None for k in OPTION_FLAGS})
-    >>> ns.net = "tsrnf"
-    >>> refuse_options(ns, HDP_OPTIONS, "the HDP family")
-    Traceback (most recent call last):
-    ...
-    ValueError: --net does not apply to the HDP family; allowed here: --lambda, --gamma, ...
-    """
-    for dest, flag in OPTION_FLAGS.items():
-        value = getattr(args, dest, None)
-        if dest not in allowed and value not in (None, False):
-            names = [OPTION_FLAGS[a] for a in allowed]
-            shown = ", ".join(names[:2]) + (", ..." if len(names) > 2 else "")
-            raise ValueError(f"{flag} does not apply to {family}; allowed here: {shown}")
-
-
-def family_of(plant: str, algo: str) -> str | None:
-    """The module that trains ``algo`` on ``plant``: ``None`` for the HDP family (this module).
-
-    Examples
-    --------
-    >>> family_of("maze2d", "hdp"), family_of("diffdrive", "vgl"), family_of("cartpole", "adhdp")
-    ('toolbox.mazes.cli', 'toolbox.vgl.cli', None)
-    """
-    if plant in MAZE_PLANTS:
-        return "toolbox.mazes.cli"
-    if algo in VGL_ALGOS:
-        return "toolbox.vgl.cli"
-    return None
+#: The ``train`` options (destination names) the HDP family reads.
+TRAIN_OPTIONS = ("lam", "gamma", "lr_critic", "lr_actor", "runs", "noise", "success_steps",
+                 "max_trials", "save", "overwrite", "engine")
 
 
 def register(subparsers: Any) -> None:
-    """Add ``train``, ``sweep`` and ``evaluate`` to the ``toolbox`` sub-command parsers.
+    """Add ``sweep`` to the ``toolbox`` sub-command parsers.
 
     Examples
     --------
@@ -90,82 +43,38 @@ def register(subparsers: Any) -> None:
     >>> sub = argparse.ArgumentParser().add_subparsers()
     >>> register(sub)
     >>> sorted(sub.choices)
-    ['evaluate', 'sweep', 'train']
+    ['sweep']
     """
-    train = subparsers.add_parser(
-        "train", help="train learners batched over runs: HDP family, value-gradient family, mazes")
-    train.add_argument("plant", help=f"plant/task; HDP family: {', '.join(tasks.KNOWN)}; "
-                       "value-gradient family: diffdrive, mjcf:diffdrive; mazes: maze2d, maze3d")
-    train.add_argument("--algo", required=True,
-                       help=f"HDP family: {', '.join(ALGORITHMS)}; value-gradient: "
-                       f"{', '.join(VGL_ALGOS)}; mazes: also sarsa, sarsa-lambda, q, q-lambda, dyna-q")
-    train.add_argument("--lambda", dest="lam", type=float, default=None,
-                       help="trace parameter in [0, 1] (default 0.95 where it applies)")
-    train.add_argument("--gamma", type=float, default=None, help="discount in (0, 1]")
-    train.add_argument("--lr-critic", type=float, default=None)
-    train.add_argument("--lr-actor", type=float, default=None)
-    train.add_argument("--runs", type=int, default=None, help="independent runs (default 100)")
-    train.add_argument("--seed", type=int, default=0)
-    train.add_argument("--noise", default=None,
-                       help="e.g. actuator:0.05, sensor:0.1, sensor-gauss:0.1 (comma-separated)")
-    train.add_argument("--success-steps", type=int, default=None,
-                       help="balance tasks: a trial this long is a success (default 1000)")
-    train.add_argument("--max-trials", type=int, default=None,
-                       help="balance tasks: most trials; episode tasks: episodes (default 1000)")
-    train.add_argument("--episodes", type=int, default=None, help="mazes: episodes per run")
-    train.add_argument("--layout", default=None, help="mazes: a text or JSON layout file")
-    train.add_argument("--planning-steps", type=int, default=None,
-                       help="mazes: model-based planning steps per real step (dyna-q)")
-    train.add_argument("--net", default=None,
-                       help="value-gradient family: mlp, fnn, rnf, tsrnf (default mlp)")
-    train.add_argument("--no-theta", action="store_true",
-                       help="value-gradient family: recurrent nets without the feedback theta")
-    train.add_argument("--rho", type=float, default=None,
-                       help="value-gradient family: friction/disturbance level")
-    train.add_argument("--iterations", type=int, default=None,
-                       help="value-gradient family: training iterations")
-    train.add_argument("--engine", choices=("torch", "casadi"), default=None,
-                       help="torch (default) or casadi: value-gradient family, the same "
-                       "algorithm as one CasADi function per iteration; adhdp, nshdp, grhdp, "
-                       "the internal cycles compiled and run only for the runs that need them")
-    train.add_argument("--json", action="store_true", help="print one JSON object")
-    train.add_argument("--save", metavar="DIR", default=None, help="save the trained agents")
-    train.set_defaults(func=_train)
-
     sweep = subparsers.add_parser(
         "sweep", help="many HDP-family trainings (algorithms x noise x seeds) on all cores or Dask")
     sweep.add_argument("plant", help=f"plant/task: {', '.join(tasks.KNOWN)}")
     sweep.add_argument("--algos", required=True, help=f"comma-separated: {', '.join(ALGORITHMS)}")
     sweep.add_argument("--noise", action="append", default=None,
-                       help="a noise condition; repeat for several (default: none)")
-    sweep.add_argument("--seeds", default="0", help="comma-separated seeds (default 0)")
+                       help="a noise condition, e.g. sensor:0.1; repeat for several "
+                       "(default: none)")
+    sweep.add_argument("--seeds", default="0", help="comma-separated seeds")
     sweep.add_argument("--lambda", dest="lam", type=float, default=None,
-                       help="trace parameter for hdp-lambda and nshdp (default 0.95)")
-    sweep.add_argument("--runs", type=int, default=100)
-    sweep.add_argument("--success-steps", type=int, default=1000)
-    sweep.add_argument("--max-trials", type=int, default=1000)
-    sweep.add_argument("--max-steps", type=int, default=None,
+                       help="trace parameter for hdp-lambda and nshdp (default: 0.95)")
+    sweep.add_argument("--runs", type=count, default=100, help="independent runs per cell, >= 1")
+    sweep.add_argument("--success-steps", type=count, default=1000,
+                       help="a trial this long is a success")
+    sweep.add_argument("--max-trials", type=count, default=1000, help="most trials per run")
+    sweep.add_argument("--max-steps", type=count, default=None,
                        help="budget of batched steps per cell; runs still learning then count as "
-                       "failed (reported as unfinished)")
+                       "failed, reported as unfinished (default: no budget)")
     sweep.add_argument("--engine", choices=("torch", "casadi"), default=None,
                        help="adhdp, nshdp, grhdp: casadi compiles the internal cycles "
-                       "(toolbox.adp.engine_casadi; default torch)")
+                       "(toolbox.adp.engine_casadi; default: torch)")
     sweep.add_argument("--jobs", type=int, default=-1, help="parallel cells (-1: every core)")
     sweep.add_argument("--backend", default="loky", help="loky, threading or dask")
     sweep.add_argument("--scheduler", default=None,
-                       help="with --backend dask: the scheduler address (default: a LocalCluster)")
+                       help="with --backend dask: the scheduler address (default: a local "
+                       "cluster)")
     sweep.add_argument("--out", default=None,
-                       help="folder of per-cell results; a rerun resumes from it")
+                       help="folder of per-cell results; a rerun resumes from it "
+                       "(default: nothing written)")
     sweep.add_argument("--json", action="store_true", help="print one JSON object")
     sweep.set_defaults(func=_sweep)
-
-    evaluate = subparsers.add_parser("evaluate", help="replay saved agents without learning")
-    evaluate.add_argument("dir", help="folder written by toolbox train --save")
-    evaluate.add_argument("--steps", type=int, default=None,
-                          help="steps per run (default: the training's success steps)")
-    evaluate.add_argument("--seed", type=int, default=0)
-    evaluate.add_argument("--json", action="store_true")
-    evaluate.set_defaults(func=_evaluate)
 
 
 def config_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -219,14 +128,21 @@ def check_engine(algo: str, engine: str) -> None:
                          f"{', '.join(ALGOS)}")
 
 
-def _train(args: argparse.Namespace) -> int:
-    family = family_of(args.plant, args.algo)
-    if family is not None:
-        return int(importlib.import_module(family).train_command(args) or 0)
-    if args.algo not in ALGORITHMS:
-        raise ValueError(f"--algo {args.algo!r} is not known; allowed: "
-                         f"{', '.join(ALGORITHMS + VGL_ALGOS)}")
-    refuse_options(args, HDP_OPTIONS, "the HDP family")
+def train_command(args: argparse.Namespace) -> int:
+    """Train the HDP-family learner the parsed ``train`` options describe; print the summary.
+
+    Ctrl-C stops the training: what was done is printed, the partial agent saved (marked
+    ``interrupted``) where ``--save`` is given, and :class:`toolbox.base.Interrupted` raised.
+
+    Examples
+    --------
+    >>> ns = argparse.Namespace(plant="cartpole", algo="adhdp", lam=None, gamma=None,
+    ...     lr_critic=None, lr_actor=None, runs=2, seed=0, noise=None, success_steps=30,
+    ...     max_trials=3, engine=None, save=None, overwrite=False, json=False)
+    >>> train_command(ns)  # doctest: +ELLIPSIS
+    adhdp on cartpole (none): success ...% of 2 runs, mean trials ..., diverged 0, ... s
+    0
+    """
     args.runs = 100 if args.runs is None else args.runs
     args.success_steps = 1000 if args.success_steps is None else args.success_steps
     args.max_trials = 1000 if args.max_trials is None else args.max_trials
@@ -235,43 +151,109 @@ def _train(args: argparse.Namespace) -> int:
     task = tasks.make(args.plant)
     agent = make_agent(args.algo, task, runs=args.runs, seed=args.seed,
                        config=make_config(args.algo, **options))
-    res = runner.train(agent, task, runs=args.runs, seed=args.seed, noise=noise,
-                       success_steps=args.success_steps, max_trials=args.max_trials)
+    done = {"steps": 0, "trials_ended": 0}
+
+    def seen(step: int, _agent: Any, ended: Any) -> None:
+        done["steps"] = step
+        done["trials_ended"] += int(ended.sum())
+
+    start = time.perf_counter()
+    try:
+        res = runner.train(agent, task, runs=args.runs, seed=args.seed, noise=noise,
+                           success_steps=args.success_steps, max_trials=args.max_trials,
+                           callback=seen)
+    except KeyboardInterrupt:
+        return _interrupted(args, agent, noise, done, time.perf_counter() - start)
     summary = res.summary()
     report = {"plant": args.plant, "algo": args.algo, "noise": noise.label(), **summary}
     if task.mode == "episodes":
         report["episode_returns"] = res.episode_returns
+    failure = None
     if args.save:
-        io.save(args.save, agent, algo=args.algo, plant=args.plant, plant_options={},
-                seed=args.seed, noise=noise,
-                summary={**summary, "success_steps": args.success_steps})
+        failure = attempt_write(lambda: io.save(
+            args.save, agent, algo=args.algo, plant=args.plant, plant_options={}, seed=args.seed,
+            noise=noise, summary={**summary, "success_steps": args.success_steps},
+            overwrite=args.overwrite), f"--save {args.save}")
     if args.json:
-        from toolbox.cli import emit_json
-
-        emit_json(report)
-        return 0
-    mean = "-" if summary["mean_trials"] is None else f"{summary['mean_trials']:.1f}"
-    print(f"{args.algo} on {args.plant} ({noise.label()}): success {summary['success_rate']:.0f}% "
-          f"of {summary['runs']} runs, mean trials {mean}, diverged {summary['diverged']}, "
-          f"{summary['wall_s']:.1f} s")
+        emit_json(report | {"saved": None if failure or not args.save else args.save})
+    else:
+        mean = "-" if summary["mean_trials"] is None else f"{summary['mean_trials']:.1f}"
+        print(f"{args.algo} on {args.plant} ({noise.label()}): success "
+              f"{summary['success_rate']:.0f}% of {summary['runs']} runs, mean trials {mean}, "
+              f"diverged {summary['diverged']}, {summary['wall_s']:.1f} s")
+    if failure is not None:
+        raise failure
     return 0
 
 
-def _evaluate(args: argparse.Namespace) -> int:
-    family = io.family(args.dir)
-    if family != "hdp":
-        return int(importlib.import_module(f"toolbox.{family}.cli").evaluate_command(args) or 0)
-    agent, task, meta = io.load(args.dir)
-    steps = args.steps or meta["summary"].get("success_steps", 1000)
-    out = io.evaluate(agent, task, steps=steps, seed=args.seed, noise=Noise.parse(meta["noise"]))
-    report = {"algo": meta["algo"], "plant": meta["plant"], "steps": steps, **out}
+def _interrupted(args: argparse.Namespace, agent: Any, noise: Noise, done: dict[str, int],
+                 wall_s: float) -> int:
+    """Print what an interrupted training did, save the partial agent, raise ``Interrupted``."""
+    summary = {"interrupted": True, "runs": args.runs, "steps": done["steps"],
+               "trials_ended": done["trials_ended"], "wall_s": wall_s,
+               "success_steps": args.success_steps}
+    failure = None
+    if args.save:
+        failure = attempt_write(lambda: io.save(
+            args.save, agent, algo=args.algo, plant=args.plant, plant_options={}, seed=args.seed,
+            noise=noise, summary=summary, overwrite=args.overwrite), f"--save {args.save}")
+    kept = ("the partial agent was not saved (no --save)" if not args.save
+            else f"the partial agent is saved in {args.save}, marked interrupted" if not failure
+            else f"the partial agent was not saved: {failure}")
     if args.json:
-        from toolbox.cli import emit_json
+        emit_json({"plant": args.plant, "algo": args.algo, "noise": noise.label(), **summary,
+                   "saved": args.save if args.save and not failure else None})
+    else:
+        print(f"{args.algo} on {args.plant} ({noise.label()}): interrupted after "
+              f"{done['steps']} batched steps ({done['trials_ended']} trials ended over "
+              f"{args.runs} runs), {wall_s:.1f} s")
+    raise Interrupted(f"training stopped after {done['steps']} batched steps; {kept}")
 
+
+def evaluate_command(args: argparse.Namespace) -> int:
+    """Replay a saved HDP-family agent without learning; print how many runs stayed up.
+
+    The replay starts every run from new initial states drawn from ``--seed``, under the
+    training's noise but without exploration or learning, so it can differ from the training's
+    success rate (each run succeeded there from its own starts, while it was still learning);
+    both are printed.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> ns = argparse.Namespace(plant="cartpole", algo="adhdp", lam=None, gamma=None,
+    ...     lr_critic=None, lr_actor=None, runs=2, seed=0, noise=None, success_steps=30,
+    ...     max_trials=3, engine=None, save=d, overwrite=False, json=True)
+    >>> train_command(ns)  # doctest: +ELLIPSIS
+    {...}
+    0
+    >>> evaluate_command(argparse.Namespace(dir=d, steps=None, seed=0, json=False))
+    ... # doctest: +ELLIPSIS
+    adhdp on cartpole: ... of 2 runs stayed up 30 steps in this replay (...); in training ...
+    0
+    """
+    agent, task, meta = io.load(args.dir)
+    trained = meta["summary"]
+    steps = trained.get("success_steps", 1000) if args.steps is None else args.steps
+    out = io.evaluate(agent, task, steps=steps, seed=args.seed, noise=Noise.parse(meta["noise"]))
+    report = {"algo": meta["algo"], "plant": meta["plant"], "steps": steps, **out,
+              "training": {k: trained.get(k) for k in ("success_rate", "runs", "diverged",
+                                                       "success_steps", "interrupted")}}
+    if args.json:
         emit_json(report)
         return 0
+    if trained.get("interrupted"):
+        training = f"training was interrupted after {trained.get('steps')} batched steps"
+    elif trained.get("success_rate") is not None:
+        training = (f"in training {trained['success_rate']:.0f}% of {trained.get('runs')} runs "
+                    f"reached {trained.get('success_steps')} steps from their own starts while "
+                    f"learning, {trained.get('diverged', 0)} diverged")
+    else:
+        training = "no training summary saved"
     print(f"{meta['algo']} on {meta['plant']}: {out['balanced']} of {out['runs']} runs stayed up "
-          f"{steps} steps")
+          f"{steps} steps in this replay (new initial states from seed {args.seed}, "
+          f"noise {meta['noise']}, no exploration or learning); {training}")
     return 0
 
 
@@ -288,6 +270,9 @@ def sweep_cells(args: argparse.Namespace) -> list[Any]:
     from toolbox.adp.sweep import Cell
 
     algos = [a.strip() for a in args.algos.split(",") if a.strip()]
+    if not algos:
+        raise ValueError(f"--algos {args.algos!r} names no algorithm; allowed: comma-separated "
+                         f"names from {', '.join(ALGORITHMS)}")
     for algo in algos:
         if algo not in ALGORITHMS:
             raise ValueError(f"--algos: {algo!r} is not known; allowed: {', '.join(ALGORITHMS)}")
@@ -296,8 +281,15 @@ def sweep_cells(args: argparse.Namespace) -> list[Any]:
     except ValueError:
         raise ValueError(f"--seeds {args.seeds!r} is not allowed; allowed: comma-separated "
                          "integers, e.g. 0,1,2") from None
+    if args.lam is not None and not set(algos) & set(_LAMBDA_ALGOS):
+        raise ValueError(f"--lambda does not apply to --algos {','.join(algos)}; allowed with: "
+                         f"{', '.join(_LAMBDA_ALGOS)} (adhdp is HDP(0))")
     lam = 0.95 if args.lam is None else args.lam
     check_fraction("--lambda", lam)
+    for flag, value in (("--runs", args.runs), ("--success-steps", args.success_steps),
+                        ("--max-trials", args.max_trials), ("--max-steps", args.max_steps)):
+        if value is not None and value < 1:
+            raise ValueError(f"{flag}={value} is not allowed; allowed: an integer >= 1")
     engine = getattr(args, "engine", None)
     if engine not in (None, "torch"):
         for algo in algos:
@@ -315,13 +307,15 @@ def sweep_cells(args: argparse.Namespace) -> list[Any]:
 
 def _sweep(args: argparse.Namespace) -> int:
     import contextlib
-    import time
 
     from toolbox.adp.sweep import BACKENDS, sweep
 
     if args.backend not in BACKENDS:
         raise ValueError(f"--backend {args.backend!r} is not allowed; allowed: "
                          f"{', '.join(BACKENDS)}")
+    if args.scheduler is not None and args.backend != "dask":
+        raise ValueError(f"--scheduler applies only with --backend dask (got --backend "
+                         f"{args.backend}); add --backend dask or leave --scheduler out")
     cells = sweep_cells(args)
     start = time.perf_counter()
     with contextlib.ExitStack() as stack:
@@ -331,17 +325,25 @@ def _sweep(args: argparse.Namespace) -> int:
             address = args.scheduler or stack.enter_context(
                 LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None))
             stack.enter_context(Client(address))  # joblib's dask backend uses this client
-        results = sweep(cells, out=args.out, n_jobs=args.jobs, backend=args.backend)
+        try:
+            results = sweep(cells, out=args.out, n_jobs=args.jobs, backend=args.backend)
+        except KeyboardInterrupt:
+            kept = (f"the finished cells are in --out {args.out}; the same command resumes from "
+                    "them" if args.out else "without --out the finished cells were not kept")
+            raise Interrupted(f"sweep of {len(cells)} cells stopped; {kept}") from None
     rows = [{k: r[k] for k in ("algo", "noise", "success_rate", "mean_trials", "std_trials",
-                               "runs", "diverged", "unfinished", "steps", "wall_s")} | {"seed": r["cell"]["seed"]}
-            for r in results]
+                               "runs", "diverged", "unfinished", "steps", "wall_s")}
+            | {"seed": r["cell"]["seed"]} for r in results]
     if args.json:
-        from toolbox.cli import emit_json
-
         emit_json({"plant": args.plant, "cells": rows, "wall_s": time.perf_counter() - start})
         return 0
     for r in rows:
         mean = "-" if r["mean_trials"] is None else f"{r['mean_trials']:.1f}"
-        print(f"{r['algo']:<11} {r['noise']:<18} seed {r['seed']}: success {r['success_rate']:.0f}% "
-              f"of {r['runs']}, mean trials {mean}, diverged {r['diverged']}")
+        print(f"{r['algo']:<11} {r['noise']:<18} seed {r['seed']}: success "
+              f"{r['success_rate']:.0f}% of {r['runs']}, mean trials {mean}, diverged "
+              f"{r['diverged']}, unfinished {r['unfinished']}")
+    unfinished = sum(r["unfinished"] for r in rows)
+    if unfinished:
+        print(f"{unfinished} runs were still learning when --max-steps {args.max_steps} ran out "
+              "(counted as failures); raise --max-steps to let them finish")
     return 0

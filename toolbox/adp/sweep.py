@@ -18,12 +18,18 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
+import itertools
 import json
 import os
-from collections.abc import Sequence
-from contextlib import nullcontext
+import socket
+import tempfile
+import threading
+import time
+import warnings
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -105,62 +111,273 @@ def run_cell(cell: Cell) -> dict[str, Any]:
             "noise": noise.label(), **res.summary()}
 
 
+SUMMARY_KEYS = ("cell", "plant", "algo", "noise", "success_rate", "mean_trials", "std_trials",
+                "runs", "diverged", "unfinished", "trials", "success", "steps", "wall_s")
+"""Keys every cell file holds (a file without them is corrupt and recomputed)."""
+
+
 def sweep(cells: Sequence[Cell], *, out: str | Path | None = None, n_jobs: int = -1,
-          backend: str = "loky") -> list[dict[str, Any]]:
+          backend: str = "loky", scheduler: str | None = None,
+          timeout: float = 10.0) -> list[dict[str, Any]]:
     """Run ``cells`` in parallel and return their summaries in the order of ``cells``.
+
+    With ``out``, each finished cell is written to ``out/<key>.json`` under a temporary name of
+    its own and renamed into place, so a reader sees a whole file or none. Before computing a
+    cell the sweep claims it (``out/<key>.claim``, created exclusively, holding pid, host and
+    time); a cell claimed by another live sweep is not computed twice but waited for, and the
+    claim of a process that died is taken over. A cell file that is not a valid summary of its
+    cell (truncated, empty, other keys) is named in a warning, moved aside to
+    ``<key>.corrupt-<n>`` and recomputed. Worker processes (``loky``) end when this process ends.
 
     Parameters
     ----------
-    cells : the jobs.
+    cells : the jobs (at least one).
     out : folder for one JSON file per finished cell; cells already there are read, not rerun
         (resume). ``None`` keeps nothing.
     n_jobs : parallel workers (joblib's convention: -1 is every core).
     backend : ``"loky"`` (processes on this machine), ``"threading"``, or ``"dask"`` (the Dask
-        cluster of the current ``dask.distributed.Client``, which the caller creates).
+        cluster of ``scheduler``, or of the current ``dask.distributed.Client``).
+    scheduler : address of a Dask scheduler to connect to (``backend="dask"`` only).
+    timeout : seconds to wait for ``scheduler`` to answer.
 
     Returns
     -------
     list of dict
         One summary per cell (see :func:`run_cell`).
-    """
-    import joblib
 
+    Examples
+    --------
+    >>> sweep([])
+    Traceback (most recent call last):
+    ...
+    ValueError: cells=[] is empty (no algorithm, noise condition or seed); allowed: at least one cell
+    """
     if backend not in BACKENDS:
         raise ValueError(f"backend={backend!r} is not allowed; allowed: {', '.join(BACKENDS)}")
     if not isinstance(n_jobs, int) or n_jobs == 0:
         raise ValueError(f"n_jobs={n_jobs!r} is not allowed; allowed: a non-zero integer")
+    if not cells:
+        raise ValueError("cells=[] is empty (no algorithm, noise condition or seed); allowed: at "
+                         "least one cell")
+    if scheduler is not None and backend != "dask":
+        raise ValueError(f"scheduler={scheduler!r} applies only to backend='dask'; got "
+                         f"backend={backend!r}")
     folder = Path(out) if out is not None else None
     if folder is not None:
         folder.mkdir(parents=True, exist_ok=True)
     results: dict[int, dict[str, Any]] = {}
-    todo: list[int] = []
-    for i, cell in enumerate(cells):
-        path = folder / f"{cell.key()}.json" if folder is not None else None
-        if path is not None and path.is_file():
-            results[i] = json.loads(path.read_text())
-        else:
-            todo.append(i)
-    if todo:
-        context = (joblib.parallel_config(backend="dask") if backend == "dask"
-                   else nullcontext())
-        with context:
-            parallel = joblib.Parallel(n_jobs=n_jobs, backend=None if backend == "dask" else backend,
-                                       return_as="generator_unordered")
-            jobs = (joblib.delayed(_indexed)(i, cells[i]) for i in todo)
-            for i, summary in parallel(jobs):
-                results[i] = summary
-                if folder is not None:
-                    _write(folder / f"{cells[i].key()}.json", summary)
+    pending = [i for i in range(len(cells))
+               if folder is None or not _resume(folder, cells[i], results, i)]
+    with contextlib.ExitStack() as stack:
+        if pending and backend == "dask" and scheduler is not None:
+            stack.enter_context(connect(scheduler, timeout=timeout))
+        while pending:
+            pending = _round(cells, pending, results, folder, n_jobs, backend)
     return [results[i] for i in range(len(cells))]
 
 
-def _indexed(i: int, cell: Cell) -> tuple[int, dict[str, Any]]:
+def connect(address: str, *, timeout: float = 10.0) -> Any:
+    """A ``dask.distributed.Client`` of the scheduler at ``address``, or ``ConnectionError``.
+
+    Examples
+    --------
+    >>> connect("tcp://127.0.0.1:9", timeout=0.5)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ConnectionError: no Dask scheduler answered at 'tcp://127.0.0.1:9' within 0.5 s; ...
+    """
+    from dask.distributed import Client
+
+    try:
+        return Client(address, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ConnectionError(f"no Dask scheduler answered at {address!r} within {timeout:g} s; "
+                              "start one (dask scheduler) or check the address "
+                              f"({type(exc).__name__})") from None
+
+
+def _round(cells: Sequence[Cell], pending: list[int], results: dict[int, dict[str, Any]],
+           folder: Path | None, n_jobs: int, backend: str) -> list[int]:
+    """Compute the pending cells this sweep can claim; return those claimed by others."""
+    import joblib
+
+    held: dict[int, Path] = {}
+    others: list[int] = []
+    queue = iter(pending)
+
+    def next_claimed() -> int | None:
+        """The next pending cell this sweep now holds the claim of (claims are taken lazily, as
+        joblib dispatches, so that two sweeps share the cells)."""
+        for i in queue:
+            if folder is None:
+                return i
+            claim = _claim(folder, cells[i])
+            if claim is None:
+                others.append(i)
+            elif _resume(folder, cells[i], results, i):  # finished meanwhile elsewhere
+                _release(claim)
+            else:
+                held[i] = claim
+                return i
+        return None
+
+    def claimed_jobs(first: int) -> Iterator[Any]:
+        i: int | None = first
+        while i is not None:
+            yield joblib.delayed(_indexed)(i, cells[i], os.getpid() if backend == "loky" else None)
+            i = next_claimed()
+
+    first = next_claimed()
+    if first is None:
+        time.sleep(0.2)  # every pending cell is being computed by another sweep: look again
+        return [i for i in others if not _resume(folder, cells[i], results, i)]
+
+    context = (joblib.parallel_config(backend="dask") if backend == "dask"
+               else contextlib.nullcontext())
+    try:
+        with context:
+            parallel = joblib.Parallel(n_jobs=n_jobs, backend=None if backend == "dask" else backend,
+                                       return_as="generator_unordered")
+            for i, summary in parallel(claimed_jobs(first)):
+                results[i] = summary
+                if folder is not None:
+                    _write(folder / f"{cells[i].key()}.json", summary)
+                    _release(held.pop(i))
+    finally:
+        for claim in held.values():
+            _release(claim)
+    return [i for i in others if not _resume(folder, cells[i], results, i)]
+
+
+def _indexed(i: int, cell: Cell, parent: int | None) -> tuple[int, dict[str, Any]]:
+    if parent is not None:
+        _watch_parent(parent)
     return i, run_cell(cell)
 
 
-def _write(path: Path, summary: dict[str, Any]) -> None:
-    from toolbox.cli import _to_builtin
+_WATCHED: list[int] = []
 
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(_to_builtin(summary), allow_nan=False))
-    os.replace(tmp, path)
+
+def _watch_parent(parent: int) -> None:
+    """End this worker process as soon as ``parent`` (the sweep) is gone."""
+    if _WATCHED or os.getpid() == parent:
+        return
+    _WATCHED.append(parent)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="sweep-parent-watchdog", daemon=True).start()
+
+
+def _resume(folder: Path | None, cell: Cell, results: dict[int, dict[str, Any]], i: int) -> bool:
+    """Read ``cell``'s file into ``results[i]`` if it holds a valid summary; say whether it did.
+
+    A file that does not is named in a warning and moved aside to ``<key>.corrupt-<n>``.
+    """
+    if folder is None:
+        return False
+    path = folder / f"{cell.key()}.json"
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        return False
+    summary, problem = _parse(text, cell)
+    if summary is not None:
+        results[i] = summary
+        return True
+    for n in itertools.count(1):
+        aside = path.with_name(f"{cell.key()}.corrupt-{n}")
+        if not aside.exists():
+            break
+    try:
+        os.replace(path, aside)
+    except FileNotFoundError:  # another sweep moved it aside first
+        return False
+    warnings.warn(f"{path} is not a valid cell result ({problem}); moved aside to {aside.name} "
+                  "and recomputed", RuntimeWarning, stacklevel=2)
+    return False
+
+
+def _parse(text: str, cell: Cell) -> tuple[dict[str, Any] | None, str]:
+    if not text.strip():
+        return None, "empty"
+    try:
+        summary = json.loads(text)
+    except json.JSONDecodeError as exc:
+        return None, f"not JSON: {exc.msg} at character {exc.pos}"
+    if not isinstance(summary, dict):
+        return None, f"a JSON {type(summary).__name__}, not an object"
+    missing = [k for k in SUMMARY_KEYS if k not in summary]
+    if missing:
+        return None, f"lacks {', '.join(missing[:3])}{', ...' if len(missing) > 3 else ''}"
+    if summary["cell"] != json.loads(json.dumps(dataclasses.asdict(cell))):
+        return None, "it is the result of another cell"
+    return summary, ""
+
+
+def _claim(folder: Path, cell: Cell) -> Path | None:
+    """Create ``<key>.claim`` exclusively (pid, host, time); ``None`` if a live sweep holds it.
+
+    The claim of a process on this host that no longer runs is stale and taken over.
+    """
+    path = folder / f"{cell.key()}.claim"
+    me = {"pid": os.getpid(), "host": socket.gethostname(), "time": time.time()}
+    for _ in range(3):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            if not _stale(path):
+                return None
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)  # a dead process's claim
+            continue
+        with os.fdopen(fd, "w") as f:
+            json.dump(me, f)
+        return path
+    return None
+
+
+def _stale(path: Path) -> bool:
+    try:
+        holder = json.loads(path.read_text())
+        pid, host = int(holder["pid"]), holder["host"]
+    except FileNotFoundError:
+        return True
+    except (ValueError, KeyError, TypeError):
+        # being written this instant, or damaged: stale once it is older than a few seconds
+        return time.time() - path.stat().st_mtime > 5.0
+    if host != socket.gethostname():
+        return False  # a sweep on another machine: its liveness cannot be checked from here
+    if pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False
+    return False
+
+
+def _release(claim: Path) -> None:
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(claim)
+
+
+def _write(path: Path, summary: dict[str, Any]) -> None:
+    from toolbox.base import to_builtin
+
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(json.dumps(to_builtin(summary), allow_nan=False))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise

@@ -1,19 +1,17 @@
 """``toolbox train {maze2d,maze3d} --algo ...``: every maze learner from the command line.
 
-:mod:`toolbox.adp.cli` parses ``train`` and hands maze plants to :func:`train_command`, which
-reads the options the mazes use and refuses the others.
+:mod:`toolbox.train_cli` parses ``train``, refuses the options the mazes do not read
+(:data:`TRAIN_OPTIONS`) and hands maze plants to :func:`train_command`.
 
 Examples
 --------
 >>> import argparse
->>> from toolbox.adp.cli import OPTION_FLAGS
->>> ns = argparse.Namespace(**{k: None for k in OPTION_FLAGS}, plant="maze2d", algo="q",
-...                         seed=0, json=False)
->>> ns.net = "mlp"
->>> train_command(ns)
+>>> ns = argparse.Namespace(algo="q", lam=0.9, gamma=None, lr_critic=None, lr_actor=None,
+...                         planning_steps=None)
+>>> config_from(ns)
 Traceback (most recent call last):
 ...
-ValueError: --net does not apply to the mazes; allowed here: --lambda, --gamma, ...
+ValueError: --lambda does not apply to --algo q; allowed with: sarsa-lambda, q-lambda, ...
 """
 
 from __future__ import annotations
@@ -23,12 +21,13 @@ import math
 from pathlib import Path
 from typing import Any
 
+from toolbox.base import emit_json
 from toolbox.mazes.grid import Maze
 from toolbox.mazes.tabular import TabularConfig
 from toolbox.mazes.training import ALGORITHMS, train
 
-#: the ``train`` options (destinations) the mazes read
-MAZE_OPTIONS = ("lam", "gamma", "lr_critic", "lr_actor", "runs", "episodes", "layout",
+#: the ``train`` options (destination names) the mazes read
+TRAIN_OPTIONS = ("lam", "gamma", "lr_critic", "lr_actor", "runs", "episodes", "layout",
                 "planning_steps")
 _DIMENSIONS = {"maze2d": 2, "maze3d": 3}
 _LAMBDA = ("sarsa-lambda", "q-lambda", "hdp-lambda", "nshdp")
@@ -104,9 +103,6 @@ def config_from(args: argparse.Namespace) -> TabularConfig:
 
 def train_command(args: argparse.Namespace) -> int:
     """``toolbox train maze2d|maze3d``: train, print a line or one JSON object; return 0."""
-    from toolbox.adp.cli import refuse_options
-
-    refuse_options(args, MAZE_OPTIONS, "the mazes")
     if args.algo not in ALGORITHMS:
         raise ValueError(f"--algo {args.algo!r} is not known for the mazes; allowed: "
                          f"{', '.join(ALGORITHMS)}")
@@ -120,8 +116,6 @@ def train_command(args: argparse.Namespace) -> int:
     res = train(maze, args.algo, runs=runs, episodes=episodes, seed=args.seed, config=config)
     report = {"maze": args.plant, "layout": args.layout, "seed": args.seed, **res.summary()}
     if args.json:
-        from toolbox.cli import emit_json
-
         emit_json(report)
         return 0
     print(f"{args.algo} on {args.plant}: final steps per episode "

@@ -1,5 +1,6 @@
 """``toolbox train PLANT --algo {dhp,vgl,nsvgl,snvgl,torque}`` and ``toolbox evaluate DIR`` for the
-value-gradient family (called from :mod:`toolbox.adp.cli`, which parses the options).
+value-gradient family (called from :mod:`toolbox.train_cli`, which parses the options and
+refuses those this family does not read, :data:`TRAIN_OPTIONS`).
 
 ``--engine casadi`` trains with :mod:`toolbox.vgl.engine_casadi` (the same algorithm, one CasADi
 function per iteration) instead of torch; the saved weights are the same kind either way, so
@@ -8,7 +9,7 @@ function per iteration) instead of torch; the saved weights are the same kind ei
 Examples
 --------
 >>> import argparse
->>> from toolbox.adp.cli import register
+>>> from toolbox.train_cli import register
 >>> parser = argparse.ArgumentParser()
 >>> register(parser.add_subparsers(dest="command"))
 >>> args = parser.parse_args(["train", "diffdrive", "--algo", "vgl", "--net", "tsrnf"])
@@ -22,15 +23,15 @@ import argparse
 import math
 from typing import Any
 
-from toolbox.adp.cli import refuse_options
 from toolbox.adp.common import check_fraction
+from toolbox.base import Interrupted, attempt_write, emit_json
 from toolbox.vgl import ALGORITHMS, io, make_agent, make_config, tasks
 from toolbox.vgl.common import evaluate, train
 from toolbox.vgl.tasks import check_rho
 
-#: the ``train`` options this family reads
-VGL_OPTIONS = ("lam", "gamma", "lr_critic", "lr_actor", "runs", "net", "no_theta", "rho",
-               "iterations", "save", "engine")
+#: the ``train`` options (destination names) this family reads
+TRAIN_OPTIONS = ("lam", "gamma", "lr_critic", "lr_actor", "runs", "net", "no_theta", "rho",
+                 "iterations", "save", "overwrite", "engine")
 #: the engines ``--engine`` chooses between (:mod:`toolbox.vgl.engine_casadi` for ``casadi``)
 ENGINES = ("torch", "casadi")
 #: defaults: five runs (paper VII's tables), the seed's 12000 iterations of 100 steps
@@ -59,7 +60,6 @@ def settings(args: argparse.Namespace) -> dict[str, Any]:
     ...
     ValueError: --engine casadi: --algo nsvgl is not supported by the casadi engine; allowed: ...
     """
-    refuse_options(args, VGL_OPTIONS, "the value-gradient family")
     if args.algo not in ALGORITHMS:
         raise ValueError(f"--algo {args.algo!r} is not known; allowed: {', '.join(ALGORITHMS)}")
     if args.plant not in tasks.PLANTS:
@@ -133,30 +133,57 @@ def train_command(args: argparse.Namespace) -> int:
     task = tasks.make(s["plant"], **({} if s["rho"] is None else {"rho": s["rho"]}))
     config = make_config(args.algo, **s["config"])
     agent = make_agent(args.algo, task, runs=s["runs"], seed=args.seed, config=config)
-    if s["engine"] == "casadi":
-        from toolbox.vgl import engine_casadi
+    try:
+        if s["engine"] == "casadi":
+            from toolbox.vgl import engine_casadi
 
-        result = engine_casadi.train(agent, s["iterations"], seed=args.seed)
-    else:
-        result = train(agent, s["iterations"], seed=args.seed)
+            result = engine_casadi.train(agent, s["iterations"], seed=args.seed)
+        else:
+            result = train(agent, s["iterations"], seed=args.seed)
+    except KeyboardInterrupt:
+        return _interrupted(args, s, agent)
     summary = result.summary()
     report = {"plant": s["plant"], "algo": args.algo, "net": config.net, "engine": s["engine"],
               "theta": config.net_options.get("theta", True) if config.net in _RECURRENT else None,
               "lambda": getattr(config, "lam", 0.0), "gamma": config.gamma, "rho": s["rho"],
               "seed": args.seed, **summary}
+    failure = None
     if args.save:
-        io.save(args.save, agent, algo=args.algo, plant=s["plant"], rho=s["rho"], seed=args.seed,
-                summary=summary)
+        failure = attempt_write(lambda: io.save(args.save, agent, algo=args.algo, plant=s["plant"],
+                                                rho=s["rho"], seed=args.seed, summary=summary),
+                                f"--save {args.save}")
     if args.json:
-        from toolbox.cli import emit_json
-
-        emit_json(report)
-        return 0
-    engine_note = " [casadi]" if s["engine"] == "casadi" else ""
-    print(f"{args.algo} ({config.net}){engine_note} on {s['plant']}: MSE all iterations "
-          f"{_fmt(summary['mse_all_iter'])}, last iteration {_fmt(summary['mse_final_iter'])}, "
-          f"{summary['runs']} runs, diverged {summary['diverged']}, {summary['wall_s']:.1f} s")
+        emit_json(report | {"saved": None if failure or not args.save else args.save})
+    else:
+        engine_note = " [casadi]" if s["engine"] == "casadi" else ""
+        print(f"{args.algo} ({config.net}){engine_note} on {s['plant']}: MSE all iterations "
+              f"{_fmt(summary['mse_all_iter'])}, last iteration "
+              f"{_fmt(summary['mse_final_iter'])}, {summary['runs']} runs, diverged "
+              f"{summary['diverged']}, {summary['wall_s']:.1f} s")
+    if failure is not None:
+        raise failure
     return 0
+
+
+def _interrupted(args: argparse.Namespace, s: dict[str, Any], agent: Any) -> int:
+    """Save the partially trained agent (marked interrupted) and raise ``Interrupted``."""
+    summary = {"interrupted": True, "runs": s["runs"], "iterations": s["iterations"],
+               "diverged": int((agent.diverged_at >= 0).sum())}
+    failure = None
+    if args.save:
+        failure = attempt_write(lambda: io.save(args.save, agent, algo=args.algo, plant=s["plant"],
+                                                rho=s["rho"], seed=args.seed, summary=summary),
+                                f"--save {args.save}")
+    kept = ("the partial agent was not saved (no --save)" if not args.save
+            else f"the partial agent is saved in {args.save}, marked interrupted" if not failure
+            else f"the partial agent was not saved: {failure}")
+    if args.json:
+        emit_json({"plant": s["plant"], "algo": args.algo, **summary,
+                   "saved": args.save if args.save and not failure else None})
+    else:
+        print(f"{args.algo} on {s['plant']}: interrupted before its {s['iterations']} iterations "
+              f"ended, {s['runs']} runs, diverged {summary['diverged']}")
+    raise Interrupted(f"training stopped before its {s['iterations']} iterations ended; {kept}")
 
 
 def _fmt(value: float | None) -> str:
@@ -190,8 +217,6 @@ def evaluate_command(args: argparse.Namespace) -> int:
     report = {"algo": meta["algo"], "plant": meta["plant"], "net": agent.config.net,
               "rho": meta["rho"], "diverged_in_training": diverged, **out}
     if args.json:
-        from toolbox.cli import emit_json
-
         emit_json(report)
         return 0
     print(f"{meta['algo']} ({agent.config.net}) on {meta['plant']}: MSE {_fmt(out['mse'])} over "
