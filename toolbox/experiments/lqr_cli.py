@@ -14,8 +14,7 @@ import argparse
 
 import numpy as np
 
-from toolbox.base import budget
-from toolbox.cli import emit_json
+from toolbox.base import budget, emit_json
 from toolbox.experiments import reduced_plants as rp
 from toolbox.mor.numerators import NUMERATORS
 from toolbox.mor.reduce import BASELINES, CLUSTERING, METHODS

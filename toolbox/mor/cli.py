@@ -92,7 +92,7 @@ def _reduce(args) -> int:
         _plot(args.plot, reference, ssr, grid, f"{args.method}-{info.numerator or ''}")
         out["plot"] = args.plot
     if args.json:
-        from toolbox.cli import emit_json
+        from toolbox.base import emit_json
 
         emit_json(out)
         return 0
@@ -123,7 +123,7 @@ def _compare(args) -> int:
     rows = compare(sys, orders, methods=methods, t=_grid(args), center=args.center,
                    seed=args.seed)
     if args.json:
-        from toolbox.cli import emit_json
+        from toolbox.base import emit_json
 
         emit_json({"model": args.model, "orders": orders, "rows": as_dicts(rows)})
         return 0

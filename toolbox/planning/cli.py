@@ -56,7 +56,7 @@ def _plan(args: argparse.Namespace) -> int:
                      new_obstacle=not args.no_new_obstacle, time_limit=args.time_limit)
     report = {"world": args.world, "seed": args.seed, **res.summary()}
     if args.json:
-        from toolbox.cli import emit_json
+        from toolbox.base import emit_json
 
         emit_json(report)
         return 0

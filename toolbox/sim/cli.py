@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from toolbox.cli import emit_json
+from toolbox.base import emit_json
 from toolbox.sim import video
 
 
