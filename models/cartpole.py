@@ -5,7 +5,7 @@ Twin of ``mjcf/cartpole.xml``. State ``x = [x, theta, x_dot, theta_dot]`` in MuJ
 positive when the pole leans toward +x), and their rates. Input: horizontal force on the cart (N).
 Outputs: cart position and pole angle.
 
-Equations (REFERENCE.md section 2; Si & Wang 2001, restated by He, Ni & Fu 2012)::
+Equations (``docs/plants.md`` section 1; Si & Wang 2001, restated by He, Ni & Fu 2012)::
 
     theta_dd = [g sin th + cos th (-F - m l th_d^2 sin th + mu_c sgn x_d) / (m_c + m)
                 - mu_p th_d / (m l)] / [l (4/3 - m cos^2 th / (m_c + m))]
@@ -45,7 +45,7 @@ OUTPUTS = ("x", "theta")
 
 @dataclass(frozen=True)
 class CartPoleParams:
-    """Cart-pole parameters; every default from Si & Wang (2001) via REFERENCE.md section 2.
+    """Cart-pole parameters; every default from Si & Wang (2001), ``docs/plants.md`` section 1.
 
     Attributes
     ----------
@@ -58,7 +58,7 @@ class CartPoleParams:
     force_max : actuator bound, N (10; Si & Wang's bang-bang force is +/-10 N).
     theta_fail : failure angle, rad (12 deg).
     x_fail : failure cart position, m (2.4).
-    dt : the plant's own Euler step, s (0.02; "believed, unconfirmed" in REFERENCE.md).
+    dt : the plant's own Euler step, s (0.02; not confirmed, ``docs/departures.md`` section 2).
     """
 
     g: float = 9.8

@@ -5,7 +5,7 @@ Twin of ``mjcf/diffdrive.xml`` (robot in ``mjcf/common/diffdrive_robot.xml``, al
 lies ``d`` ahead of the axle centre, heading (rad), forward speed of the axle centre (m/s) and yaw
 rate (rad/s). Inputs: wheel torques ``[tau_R, tau_L]`` (N m). Outputs: ``v`` and ``omega``.
 
-Equations (REFERENCE.md section 2; R. Fierro & F. L. Lewis, "Control of a nonholonomic mobile
+Equations (``docs/plants.md`` section 4; R. Fierro & F. L. Lewis, "Control of a nonholonomic mobile
 robot: backstepping kinematics into dynamics", J. Robotic Systems 14 (1997); values from the
 dissertation author's public MATLAB code)::
 
@@ -50,7 +50,7 @@ RANGE_ANGLES_DEG = tuple(-90.0 + 22.5 * k for k in range(9))
 
 @dataclass(frozen=True)
 class DiffDriveParams:
-    """Robot parameters; defaults from REFERENCE.md section 2 (the author's MATLAB code).
+    """Robot parameters; defaults from ``docs/plants.md`` section 4 (the author's MATLAB code).
 
     Attributes
     ----------

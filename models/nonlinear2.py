@@ -1,6 +1,6 @@
 """Nonlinear 2-state discrete-time benchmarks of the ADP literature (control-affine, one input).
 
-REFERENCE.md section 2 ("Case I" of papers IV-VI): the seed's own system was not found, so the
+``docs/plants.md`` section 5 ("Case I" of papers IV-VI): the seed's own system was not found, so the
 toolbox uses standard systems from the ADP literature, each registered in :data:`SYSTEMS` by name
 and written once against a small math namespace (numpy, casadi or torch in, the same out)::
 

@@ -1,7 +1,7 @@
 """Grid mazes: layouts, exact shortest paths, the dm_env wrapper, the tabular learners, the HDP
 family and the ``toolbox train maze2d|maze3d`` command.
 
-References: the maze layouts and rewards of REFERENCE.md section 3 (the seed's captions); the
+References: the maze layouts and rewards of docs/mazes_planning.md 1 (the seed's captions); the
 shortest paths are checked against scipy's graph search on an adjacency built independently of
 :meth:`Maze.move`; value iteration against the closed form ``gamma ** (d - 1)``; Q-learning
 against the closed-form optimal action values of a corridor; the numpy lambda-returns against

@@ -63,7 +63,7 @@ def test_bt_build_order6_within_bounds(build, build_hsv):
     gr = balanced_truncation(build, 6)
     err = hinf_error(build, gr)
     assert build_hsv[6] <= err <= 2 * build_hsv[6:].sum()
-    # REFERENCE.md section 1: sigma_7 = 6.45e-4, BT order-6 H-inf error about 1.21e-3.
+    # docs/mor.md section 9: sigma_7 = 6.45e-4, BT order-6 H-inf error about 1.21e-3.
     assert build_hsv[6] == pytest.approx(6.45e-4, rel=1e-3)
     assert err == pytest.approx(1.21e-3, rel=5e-3)
     # A truncated balanced continuous model keeps sigma_1..sigma_r.

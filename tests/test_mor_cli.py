@@ -49,7 +49,7 @@ def test_compare_json_rows_hold_the_bt_bound():
     assert obj["orders"] == [2, 3] and len(obj["rows"]) == 4
     hsv = np.array([1.216652, 0.7464035, 0.027916, 0.001940649, 0.0001070695, 1.589362e-06])
     for row in obj["rows"]:
-        if row["method"] == "bt":  # ||G - Gr||_inf <= 2 sum_{k>r} sigma_k (REFERENCE.md)
+        if row["method"] == "bt":  # ||G - Gr||_inf <= 2 sum_{k>r} sigma_k (docs/mor.md section 8)
             assert row["hinf"] <= 2 * hsv[row["order"]:].sum() * 1.001
 
 

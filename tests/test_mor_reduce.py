@@ -18,7 +18,7 @@ from toolbox.mor.hcpe import hcpe
 from toolbox.mor.modal import PoleSet
 from toolbox.mor.timedomain import step_mse
 
-T_BUILDING = np.linspace(0.0, 20.0, 2001)  # the seed's grid (REFERENCE.md section 1)
+T_BUILDING = np.linspace(0.0, 20.0, 2001)  # the seed's grid (docs/mor.md section 9)
 T_LIT = np.linspace(0.0, 20.0, 4001)
 
 
@@ -93,7 +93,7 @@ def test_building_order6_pade_beats_balanced_truncation(building, building_pade)
     """Seed Fig. 12: HC-PE-PA 1.758e-9 vs BT 2.827e-8 (BT measured here in the same run)."""
     bt = reduce_model(building, 6, method="bt")
     mse_bt = step_mse(building, bt, T_BUILDING)
-    assert abs(mse_bt - 2.95e-8) / 2.95e-8 < 0.02  # REFERENCE.md: BT 2.95e-08 on this grid
+    assert abs(mse_bt - 2.95e-8) / 2.95e-8 < 0.02  # docs/mor.md section 9: BT 2.95e-08 here
     assert building_pade.mse[6] < mse_bt
     modified = hcpe(building, t=T_BUILDING, center="modified")
     assert modified.mse[6] < mse_bt

@@ -1,7 +1,7 @@
 """ADHDP / direct HDP (Si & Wang 2001), batched over independent runs.
 
 Si, J. & Wang, Y.-T. (2001), "On-line learning control by association and reinforcement",
-IEEE Trans. Neural Networks 12(2), 264-276. REFERENCE.md section 3.
+IEEE Trans. Neural Networks 12(2), 264-276. ``docs/adp.md`` section 3.
 
 Critic ``J(x, u)`` (action-dependent), actor ``u = A(x)``, both three-layer tanh networks. At each
 time step ``t`` (the plant has just moved from ``x(t-1)`` under ``u(t-1)`` to ``x(t)`` and returned

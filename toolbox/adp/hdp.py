@@ -1,7 +1,7 @@
 """Classic (model-based) HDP: state-value critic ``V(x)``, model network, actor (Werbos 1992).
 
 Werbos, P. J. (1992), "Approximate dynamic programming for real-time control and neural
-modeling", in Handbook of Intelligent Control. REFERENCE.md section 3. Three networks:
+modeling", in Handbook of Intelligent Control. ``docs/adp.md`` section 4. Three networks:
 
 - model ``x' = M(x, u)``: trained online on the observed transitions (squared prediction error);
 - critic ``V(x)``: TD(0), ``e = gamma V(x_{t+1}) - [V(x_t) - r_t]`` (Si & Wang's cycles);

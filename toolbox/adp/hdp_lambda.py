@@ -1,7 +1,7 @@
 """Model-free (action-dependent) HDP(lambda), forward view, batch over a trial (seed paper IV).
 
 Al-Dabooni & Wunsch, "The boundedness conditions for model-free HDP(lambda)" (paper IV of the
-seed); REFERENCE.md section 3. No eligibility traces are stored: the critic targets are the
+seed); ``docs/adp.md`` section 5. No eligibility traces are stored: the critic targets are the
 forward-view lambda-returns (:func:`toolbox.adp.returns.lambda_returns`)::
 
     R_t = r_t + gamma [(1 - lambda) J(x_{t+1}, A(x_{t+1})) + lambda R_{t+1}]

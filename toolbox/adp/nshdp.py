@@ -1,7 +1,7 @@
 """Online model-free n-step HDP, NSHDP(lambda) (seed paper V), batched over runs.
 
 Al-Dabooni & Wunsch, "Online model-free n-step HDP with stability analysis" (paper V of the seed);
-REFERENCE.md section 3. Two action-dependent critics and one actor:
+``docs/adp.md`` section 6. Two action-dependent critics and one actor:
 
 - CN(0), ``J0(x, u)``: trained online at every step on the one-step TD error
   ``e0 = gamma J0(x_{t+1}, A(x_{t+1})) - [J0(x_t, u_t) - r_t]`` (Si & Wang's internal cycles).

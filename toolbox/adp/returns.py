@@ -1,4 +1,4 @@
-"""Forward-view lambda-returns, batched over runs, without eligibility traces (REFERENCE.md 3).
+"""Forward-view lambda-returns, batched over runs, without eligibility traces (docs/adp.md 5).
 
 ``R_t = r_t + gamma [(1 - lambda) V_{t+1} + lambda R_{t+1}]``, where ``V_{t+1}`` is the critic's
 value of the next state. A failure does not bootstrap (``R_t = r_t``); the last valid step of a

@@ -8,7 +8,7 @@ each 0.02 s control period is two MuJoCo RK4 steps of 0.01 s of the compiled MJC
 The state tensor is MuJoCo's ``[qpos, qvel]`` = ``[x, theta, x_dot, theta_dot]``, the analytic
 twin's order.
 
-Differences from the analytic twin (REFERENCE.md section 2): MuJoCo's cart friction is a
+Differences from the analytic twin (``docs/plants.md`` section 1): MuJoCo's cart friction is a
 ``frictionloss`` constraint (a regularised Coulomb force, soft near zero velocity) rather than
 ``mu_c sgn(x_dot)``, and the integrator is RK4 at 0.01 s rather than Euler at 0.02 s; the
 trajectories agree to the tolerance measured in ``tests/test_adp_plants.py``.

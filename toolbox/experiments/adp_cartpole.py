@@ -2,7 +2,8 @@
 
 Success rate and mean trials to balance ``success_steps`` steps (1000) within ``max_trials``
 (1000) trials, over ``runs`` (100) batched runs with different initial states, per algorithm and
-noise condition, next to the published numbers (He, Ni & Fu 2012, Table 2, via REFERENCE.md).
+noise condition, next to the published numbers (He, Ni & Fu 2012, Table 2;
+``docs/adp.md`` section 9).
 """
 
 from __future__ import annotations

@@ -4,9 +4,10 @@ One file, read top to bottom, like :mod:`toolbox.mazes.tabular` (same
 :class:`~toolbox.mazes.tabular.TabularConfig`, epsilon-greedy schedule, seeding and
 :class:`~toolbox.mazes.tabular.Curves`). The mazes have a few dozen cells, so every network is a
 linear map of a one-hot state (or state-action) encoding, i.e. a table; a gradient step on the
-squared error of such a map is the tabular update written here. REFERENCE.md section 3 gives the
-designs; the seed has only the figure captions of the maze experiments (paper IV Figs. 21-24,
-paper V Figs. 20-23), so the discrete-action details below are our choices.
+squared error of such a map is the tabular update written here. ``docs/adp.md`` gives the
+designs, ``docs/mazes_planning.md`` section 3 these maze versions; the seed has only the figure
+captions of the maze experiments (paper IV Figs. 21-24, paper V Figs. 20-23), so the
+discrete-action details below are our choices.
 
 - ``hdp`` (HDP(0), paper IV): a state-value critic ``V(s)`` and a model network. HDP's model
   network is identified before the critic and actor are trained; on a deterministic grid the
@@ -26,7 +27,7 @@ paper V Figs. 20-23), so the discrete-action details below are our choices.
   ``A(s) = argmax theta(s, .)`` epsilon-greedily. Critic error
   ``e_c = gamma J(s', A(s')) - [J(s, a) - r]``; actor error ``e_a = J(s, pi) - U_c`` with
   ``J(s, pi) = sum_b pi(b) J(s, b)`` and ``U_c = 1``, the largest value a cell can have (the
-  goal reward; REFERENCE.md's ``U_c = 0`` is for costs), descended by
+  goal reward; ``docs/adp.md``'s ``U_c = 0`` is for costs), descended by
   ``theta(s, b) -= lr_actor e_a pi(b) [J(s, b) - J(s, pi)]``.
 - ``nshdp`` (NSHDP(lambda), paper V, online): two action-dependent critics, CN(0) ``J0`` on the
   one-step error as in ADHDP and CN(lambda) ``Jl`` on a truncated ``n_steps`` lambda-return

@@ -4,7 +4,7 @@ A cell is an integer tuple ``(x, y)`` or ``(x, y, z)``. Action ``2 d`` moves one
 ``d`` and action ``2 d + 1`` one cell down it, so a 2-D maze has 4 actions and a 3-D maze 6.
 Moving into the goal gives reward 1 and ends the episode; moving into an obstacle or across the
 boundary gives -0.001 and leaves the agent where it was; every other move gives 0
-(REFERENCE.md section 3).
+(``docs/mazes_planning.md`` section 1).
 
 Text layouts use ``.`` for a free cell, ``#`` for an obstacle, ``S`` for the start and ``G`` for
 the goal; the character in line ``y``, column ``x`` is cell ``(x, y)``. A 3-D layout is a stack of
@@ -40,7 +40,7 @@ GOAL_REWARD = 1.0
 #: reward for moving into an obstacle or across the boundary (the agent stays)
 BUMP_REWARD = -0.001
 
-#: the seed's two mazes (REFERENCE.md section 3); the 2-D caption lists (3, 6) twice
+#: the seed's two mazes (docs/mazes_planning.md section 1); the 2-D caption lists (3, 6) twice
 BUILTIN: dict[str, dict[str, Any]] = {
     "maze2d": {
         "shape": (7, 7), "start": (0, 0), "goal": (6, 6),

@@ -1,6 +1,6 @@
 """HC-PE: agglomerative hierarchical clustering of poles with performance evaluation.
 
-The method of the dissertation's paper I (REFERENCE.md section 1):
+The method of the dissertation's paper I (``docs/mor.md`` sections 1-4):
 
 1. Every pole is its own cluster; real poles and complex-conjugate pairs are separate kinds
    (a pair is one unit and merges only with pairs). Poles on the imaginary axis are kept.

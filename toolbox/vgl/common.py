@@ -117,7 +117,7 @@ def make_network(kind: str, runs: int, n_in: int, n_out: int, generator: torch.G
 def vgl_targets(g: torch.Tensor, u_x: torch.Tensor, u_u: torch.Tensor, f_x: torch.Tensor,
                 f_u: torch.Tensor, pi_x: torch.Tensor | None, gamma: float,
                 lam: float) -> torch.Tensor:
-    """The VGL(lambda) targets ``G'_t`` along a trajectory (REFERENCE.md section 3), backwards::
+    """The VGL(lambda) targets ``G'_t`` along a trajectory (``docs/vgl.md`` section 2), backwards::
 
         G'_t = dU/dx + gamma F_x' p_{t+1} + pi_x' [dU/du + gamma F_u' p_{t+1}]
         p_t  = lambda G'_t + (1 - lambda) G_t,   p_T = G_T  (the critic bootstraps the end)

@@ -36,7 +36,7 @@ class RobotPhysics(mujoco.Physics):
 
 class VelocityTracking(base.Task):
     """Track a random constant ``[v, omega]`` reference; reward ``-(e'Qe + tau'R tau)``, Q = R = I
-    (REFERENCE.md's utility, on the tracking error ``e``)."""
+    (the utility of ``docs/plants.md`` section 4, on the tracking error ``e``)."""
 
     def __init__(self, random: Any = None) -> None:
         self.reference = np.zeros(2)
