@@ -48,7 +48,7 @@ class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
         if ("default" in text.lower() or not action.option_strings or action.required
-                or action.default in (None, False, argparse.SUPPRESS)):
+                or any(action.default is v for v in (None, False, argparse.SUPPRESS))):
             return text
         return f"{text} (default: %(default)s)"
 

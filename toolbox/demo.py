@@ -76,6 +76,6 @@ def register(sub) -> None:
     """Add the ``demo`` sub-command."""
     p = sub.add_parser("demo", help="run the main demonstration and write reports/demo.md")
     p.add_argument("--out", default="reports", help="output folder (default: reports)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the GA and IRKA")
     p.add_argument("--fast", action="store_true", help="small budgets (also TOOLBOX_FAST=1)")
     p.set_defaults(func=_demo)

@@ -36,7 +36,7 @@ def register(subparsers: Any) -> None:
                      help="robots sharing one model (default 1)")
     cmd.add_argument("--episodes", type=int, default=40,
                      help="planner episodes per robot (default 40)")
-    cmd.add_argument("--seed", type=int, default=0)
+    cmd.add_argument("--seed", type=int, default=0, help="seed of the planner and the robots")
     cmd.add_argument("--no-new-obstacle", action="store_true",
                      help="do not add the obstacle mid-run")
     cmd.add_argument("--time-limit", type=float, default=120.0,
@@ -60,11 +60,38 @@ def _plan(args: argparse.Namespace) -> int:
 
         emit_json(report)
         return 0
-    conv = report["episodes_to_converge"]
-    length = report["path_length"]
-    print(f"{args.robots} robot(s) sharing one model: episodes to converge "
-          f"{'-' if conv is None else f'{conv:.1f}'} (per robot "
-          f"{report['episodes_to_converge_per_robot']}), collisions {report['collisions']}, "
-          f"path length {'-' if length is None else f'{length:.2f}'} m, reached "
-          f"{sum(report['reached'])}/{len(report['reached'])}, {report['wall_s']:.1f} s")
+    print(describe(report, args.episodes))
     return 0
+
+
+def describe(report: dict[str, Any], episodes: int) -> str:
+    """The one-line text summary of ``toolbox plan arena``, saying plainly what did not happen.
+
+    Examples
+    --------
+    >>> describe({"robots": 2, "episodes_to_converge": None,
+    ...           "episodes_to_converge_per_robot": [None, None], "reached": [],
+    ...           "collisions": 0, "path_length": None, "wall_s": 1.0}, 5)
+    '2 robot(s) sharing one model: no robot converged within 5 episodes (raise --episodes, \
+e.g. to 40), so no robot was driven, 1.0 s'
+    """
+    robots = report["robots"]
+    per = report["episodes_to_converge_per_robot"]
+    done = [c for c in per if c is not None]
+    if not done:
+        plan = f"no robot converged within {episodes} episodes (raise --episodes, e.g. to 40)"
+    else:
+        each = ", ".join("not converged" if c is None else f"{c}" for c in per)
+        plan = (f"episodes to converge {report['episodes_to_converge']:.1f} (per robot {each})"
+                if len(done) == robots else
+                f"{len(done)} of {robots} robots converged within {episodes} episodes "
+                f"(per robot {each})")
+    driven = len(report["reached"])
+    if driven == 0:
+        drive = "so no robot was driven"
+    else:
+        length = report["path_length"]
+        drive = (f"{driven} of {robots} driven: reached the goal {sum(report['reached'])}/"
+                 f"{driven}, collisions {report['collisions']}, path length "
+                 f"{'-' if length is None else f'{length:.2f}'} m")
+    return f"{robots} robot(s) sharing one model: {plan}, {drive}, {report['wall_s']:.1f} s"

@@ -87,7 +87,7 @@ def _watch(args: argparse.Namespace) -> Any:
                          f"{', '.join(watch.CONTROLLERS)}")
     controller = args.controller or allowed[0]
     kind, _, folder = controller.partition(":")
-    if (kind == "agent" and not folder) or (kind != "agent" and controller not in allowed):
+    if controller not in allowed and not (kind == "agent" and folder and "agent:DIR" in allowed):
         raise ValueError(f"--controller {controller!r} is not allowed for {args.plant}; "
                          f"allowed: {', '.join(allowed)}")
     seconds = args.seconds if args.seconds is not None else (60.0 if args.plant == "arena"
@@ -137,7 +137,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     lin = subparsers.add_parser("linearize", help="linearise a MuJoCo plant (name or MJCF file)")
     lin.add_argument("plant", help="a known plant name or an MJCF file path")
     lin.add_argument("--param", action="append", type=_param, metavar="NAME=VALUE",
-                     help="a parameter of the plant's analytic twin (repeatable)")
+                     help="a parameter of the plant's analytic twin (repeatable; default: none)")
     lin.add_argument("--discrete", action="store_true", help="discrete, one MuJoCo step")
     lin.add_argument("--json", action="store_true", help="print one JSON object")
     lin.set_defaults(func=_linearize)
