@@ -16,13 +16,13 @@ import argparse
 import json
 import math
 import os
-from collections.abc import Collection, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Budget", "Interrupted", "NotWritten", "available_memory", "budget", "check_memory",
-           "check_output_file", "check_output_folder", "count", "emit_json", "refuse_options",
-           "to_builtin"]  # and DTYPE, looked up on first use (module ``__getattr__``)
+__all__ = ["Budget", "Interrupted", "NotWritten", "attempt_write", "available_memory", "budget",
+           "check_memory", "check_output_file", "check_output_folder", "count", "emit_json",
+           "refuse_options", "to_builtin"]  # and DTYPE, looked up on first use (module ``__getattr__``)
 
 
 def to_builtin(value: Any) -> Any:
@@ -251,9 +251,19 @@ def _writable_ancestor(path: str, flag: str, *, create: bool) -> None:
         parent = os.path.dirname(parent)
     if not os.path.isdir(parent):
         raise ValueError(f"{flag} {path}: {parent} is a file, so nothing can be written under it")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ValueError(f"{flag} {path}: {parent} is not writable (read-only or no permission); "
-                         "give a folder you can write to")
+    _probe(parent, f"{flag} {path}: {parent}")
+
+
+def _probe(folder: str, what: str) -> None:
+    """Create and remove a file in ``folder``: the one sure test that it can be written."""
+    import tempfile
+
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise ValueError(f"{what} is not writable ({exc.strerror or exc}); give a folder you can "
+                         "write to") from None
 
 
 def check_output_file(path: str, flag: str, *, overwrite: bool = False,
@@ -309,9 +319,7 @@ def check_output_folder(path: str, flag: str) -> None:
     if os.path.exists(path) and not os.path.isdir(path):
         raise ValueError(f"{flag} {path} is a file; give a folder")
     if os.path.isdir(path):
-        if not os.access(path, os.W_OK | os.X_OK):
-            raise ValueError(f"{flag} {path} is not writable (read-only or no permission); give "
-                             "a folder you can write to")
+        _probe(path, f"{flag} {path}")
         return
     _writable_ancestor(path, flag, create=True)
 
@@ -332,3 +340,25 @@ def tensor_bytes(tree: Any) -> int:
     if hasattr(tree, "element_size"):  # torch.Tensor
         return int(tree.numel() * tree.element_size())
     return int(getattr(tree, "nbytes", 0))
+
+
+def attempt_write(write: Callable[[], Any], what: str) -> NotWritten | None:
+    """Run ``write()``, which writes finished results; return a :class:`NotWritten` naming
+    ``what`` instead of raising, so that the caller prints its summary first and raises after.
+
+    Examples
+    --------
+    >>> def fail():
+    ...     raise PermissionError("read-only file system")
+    >>> print(attempt_write(fail, "--save out"))
+    could not write --save out (PermissionError: read-only file system); nothing was written \
+there, the summary above is all that was kept
+    >>> attempt_write(lambda: None, "--save out") is None
+    True
+    """
+    try:
+        write()
+    except (OSError, ValueError, TypeError, RuntimeError) as exc:
+        return NotWritten(f"could not write {what} ({type(exc).__name__}: {exc}); nothing was "
+                          "written there, the summary above is all that was kept")
+    return None

@@ -118,6 +118,7 @@ def check_paths(args: argparse.Namespace) -> None:
         from toolbox.saves import check_target
 
         check_target(args.save, overwrite=overwrite)
+        check_output_folder(args.save, "--save")
     if getattr(args, "out", None):
         check_output_folder(args.out, "--out")
     if getattr(args, "plot", None):
