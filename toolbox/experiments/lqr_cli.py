@@ -11,6 +11,7 @@ an impulse load (full linear and MuJoCo). See ``toolbox.experiments.reduced_plan
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from toolbox.base import budget, emit_json
 from toolbox.experiments import reduced_plants as rp
 from toolbox.mor.numerators import NUMERATORS
 from toolbox.mor.reduce import BASELINES, CLUSTERING, METHODS
+from toolbox.sim import video
 
 PLANTS = ("triple_pendulum", "building")
 
@@ -83,15 +85,52 @@ def _print(report: dict) -> None:
             for k, v in report[key].items():
                 print(f"  {k}: {v}")
     for key in ("servo_stabilises_full_linear", "servo_keeps_mujoco_upright",
-                "reduced_lqr_stabilises_full_linear", "reduced_lqr_mujoco_decays"):
+                "reduced_lqr_stabilises_full_linear", "reduced_lqr_mujoco_decays", "render"):
         if key in report:
             print(f"{key}: {report[key]}")
 
 
+def servo_watch(order: int, method: str = "hcpe", numerator: str = "pade", *, seed: int = 0,
+                fast: bool = False) -> Any:
+    """The MuJoCo run ``--render`` shows: the servo designed on the ``method``/``numerator``
+    model of order ``order`` moving the triple pendulum's cart to the largest set-point (the
+    run of ``servo_mujoco`` in the report), as a :class:`toolbox.sim.watch.Watch` seen by the
+    camera that follows the centre of mass.
+
+    Examples
+    --------
+    >>> w = servo_watch(3, "bt", fast=True)
+    >>> w.qpos.shape[1], w.camera, round(float(w.qpos[-1, 0]))
+    (4, 'follow', 10)
+    """
+    from toolbox import lqr
+    from toolbox.sim.loading import load_model
+    from toolbox.sim.watch import Watch
+
+    name = row_name(method, numerator)
+    pl = rp.pendulum_loop()
+    model = rp.reduce_all(pl.loop, order, [name], t=rp.PENDULUM_GRID, seed=seed,
+                          ga_maxiter=20 if fast else 100, progress_bar=False)[name]
+    servo = lqr.servo_controller(model, "x", **rp.SERVO)
+    setpoint = max(rp.SETPOINTS)
+    run = rp.mujoco_pendulum(pl.gain, pl.prefilter, setpoint=setpoint,
+                             seconds=(8.0 if fast else 12.0) + 3, servo=servo)
+    return Watch(load_model("triple_pendulum"), run.y, float(run.t[1] - run.t[0]),
+                 {"setpoint": setpoint, "upright": run.upright}, camera="follow")
+
+
 def _run(args: argparse.Namespace) -> int:
     fast = args.fast or budget().fast
+    if args.render and args.plant != "triple_pendulum":
+        raise ValueError(f"--render applies to triple_pendulum, not {args.plant!r} (the "
+                         "building's storey drifts are millimetres on 8 floors: nothing to see)")
+    video.check_args(args)
     report = check(args.plant, args.order, args.method, args.numerator, seed=args.seed,
                    fast=fast, progress_bar=False if args.json else None)
+    if args.render:
+        watched = servo_watch(args.order, args.method, args.numerator, seed=args.seed, fast=fast)
+        report["render"] = {**watched.write(args.render, fps=args.fps, width=args.width,
+                                            height=args.height), **watched.report}
     if args.json:
         emit_json(report)
     else:
@@ -111,5 +150,6 @@ def register(sub) -> None:
                    help=f"numerator for hcpe: one of {', '.join(NUMERATORS)} (default pade)")
     p.add_argument("--seed", type=int, default=0, help="seed of the GA and IRKA")
     p.add_argument("--fast", action="store_true", help="small budgets (also TOOLBOX_FAST=1)")
+    video.add_options(p, "the servo's MuJoCo run to the 10 m set-point (triple_pendulum)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run)
