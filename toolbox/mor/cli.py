@@ -13,17 +13,32 @@ from toolbox.mor import metrics
 from toolbox.mor.centres import CENTRES
 from toolbox.mor.compare import ROWS, as_dicts, compare, table
 from toolbox.mor.numerators import GA_INITS, NUMERATORS
-from toolbox.mor.reduce import METHODS, reduce_model
+from toolbox.mor.reduce import ALIASES, METHODS, reduce_model
+from toolbox.mor.system import as_statespace, from_arrays
 from toolbox.mor.timedomain import step_mse
 
 
 def load_model(name: str) -> control.StateSpace | control.TransferFunction:
-    """A named benchmark (``building``, ``g8``, ``g10``) or a ``.npz``/``.json`` file."""
+    """A named benchmark (``building``, ``g8``, ``g10``) or a ``.npz``/``.json`` file.
+
+    A ``.npz`` holds A, B, C (D optional, and E for a descriptor model ``E x' = A x + B u``
+    with invertible E; see :func:`toolbox.mor.system.from_arrays`).
+    """
     from toolbox.models import lti_benchmarks
 
     if name.endswith((".npz", ".json")):
         if not os.path.exists(name):
             raise FileNotFoundError(f"MODEL file {name!r} does not exist")
+        if name.endswith(".npz"):
+            with np.load(name) as d:
+                missing = [k for k in "ABC" if k not in d]
+                if missing:
+                    raise ValueError(f"model file {name!r} lacks array(s) {missing}; a .npz "
+                                     "model needs A, B, C (and optionally D, E)")
+                arrays = {k: d[k] for k in "ABCDE" if k in d}
+            stem = os.path.splitext(os.path.basename(name))[0]
+            ss = from_arrays(**arrays, name=f"MODEL file {name!r}")
+            return control.ss(ss.A, ss.B, ss.C, ss.D, name=stem)
         return lti_benchmarks.load_file(name)
     if name not in lti_benchmarks.NAMES:
         raise ValueError(f"MODEL must be one of {lti_benchmarks.NAMES} or a .npz/.json file, "
@@ -62,58 +77,71 @@ def _grid(args) -> np.ndarray | None:
 
 def _reduce(args) -> int:
     sys = load_model(args.model)
-    options = {}
-    if args.method in ("hcpe", "euclid"):
+    ss = as_statespace(sys, "MODEL")
+    ss.name = str(sys.name).split("$")[0]
+    method = ALIASES.get(args.method, args.method)
+    options: dict = {}
+    if method in ("hcpe", "euclid"):
         options = {"center": args.center, "seed": args.seed, "ga_init": args.ga_init,
-                   "refine": args.refine, "feedthrough": args.feedthrough}
+                   "refine": args.refine, "feedthrough": args.feedthrough,
+                   "max_units": args.max_units}
+        if args.numerator == "ga":
+            options.update(popsize=args.popsize, maxiter=args.maxiter)
+        if args.stabilize:
+            options["stabilize"] = "lqr"
         if args.t_final is not None:
             options["t"] = _grid(args)
-    elif args.method == "irka":
+    elif method == "irka":
         options = {"seed": args.seed}
     t0 = time.perf_counter()
-    red, info = reduce_model(sys, args.order, method=args.method, numerator=args.numerator,
+    red, info = reduce_model(ss, args.order, method=method, numerator=args.numerator,
                              full_output=True, **options)
     wall = time.perf_counter() - t0
-    ss, ssr = control.ss(sys), control.ss(red)
     grid = info.hierarchy.prep.t if info.hierarchy is not None else _grid(args)
     reference = info.hierarchy.original if info.hierarchy is not None else ss
     out = {
-        "model": args.model, "order": args.order, "method": args.method,
-        "numerator": info.numerator, "poles": [[p.real, p.imag] for p in ssr.poles()],
-        "A": ssr.A, "B": ssr.B, "C": ssr.C, "D": ssr.D,
-        "step_mse": step_mse(reference, ssr, grid),
-        "hinf": metrics.hinf_error(reference, ssr) if metrics.is_stable(reference) else None,
-        "stable": metrics.is_stable(ssr),
-        "stabilizing_gain": info.stabilizing_gain, "wall_s": wall,
+        "model": args.model, "order": red.nstates, "method": method,
+        "numerator": info.numerator, "name": red.name,
+        "poles": [[p.real, p.imag] for p in red.poles()],
+        "kept_poles": [[p.real, p.imag] for p in info.kept_poles],
+        "A": red.A, "B": red.B, "C": red.C, "D": red.D,
+        "step_mse": step_mse(reference, red, grid),
+        "rel_step_mse": info.rel_step_mse,
+        "hinf": metrics.hinf_error(reference, red) if metrics.is_stable(reference) else None,
+        "stable": metrics.is_stable(red),
+        "stabilizing_gain": info.stabilizing_gain, "warnings": info.warnings, "wall_s": wall,
     }
     if info.refine_mse is not None:
         out["refine_mse"] = list(info.refine_mse)
     if args.plot:
-        _plot(args.plot, reference, ssr, grid, f"{args.method}-{info.numerator or ''}")
+        _plot(args.plot, reference, red, grid)
         out["plot"] = args.plot
     if args.json:
         from toolbox.base import emit_json
 
         emit_json(out)
         return 0
-    print(f"{args.model}: order {ss.nstates} -> {args.order} with {args.method}"
-          + (f" ({info.numerator} numerator)" if info.numerator else ""))
+    print(f"{args.model}: {ss.nstates} states -> {red.nstates} states ({red.name}) with "
+          f"{method}" + (f", {info.numerator} numerator" if info.numerator else ""))
     if info.stabilizing_gain is not None:
         print("  the plant was unstable: the closed loop under u = -Kx + v was reduced")
+    elif info.kept_poles.size:
+        print(f"  {info.kept_poles.size} unstable or imaginary-axis pole(s) kept exactly: "
+              + ", ".join(f"{p:.4g}" for p in info.kept_poles))
     print(f"  step MSE {out['step_mse']:.4e}   H-inf error "
           f"{out['hinf'] if out['hinf'] is None else format(out['hinf'], '.4e')}   "
           f"stable {out['stable']}   {wall:.2f} s")
-    print("  poles: " + ", ".join(f"{p:.4g}" for p in ssr.poles()))
+    print(f"  poles ({red.nstates}): " + ", ".join(f"{p:.4g}" for p in red.poles()))
     if args.plot:
         print(f"  plot written to {args.plot}")
     return 0
 
 
-def _plot(path: str, sys, sysr, grid, label: str) -> None:
+def _plot(path: str, sys, sysr, grid) -> None:
     from toolbox.mor.plots import step_comparison
 
     t = grid if grid is not None else np.linspace(0, 10, 2001)
-    step_comparison(sys, {label: sysr}, t).savefig(path, dpi=120)
+    step_comparison(sys, [sysr], t).savefig(path, dpi=120)
 
 
 def _compare(args) -> int:
@@ -134,30 +162,56 @@ def _compare(args) -> int:
 
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", metavar="MODEL",
-                   help="building, g8, g10, or a .npz (A,B,C,D) / .json (num,den) file")
-    p.add_argument("--center", choices=CENTRES, default="idm", help="cluster-centre rule")
-    p.add_argument("--seed", type=int, default=0)
+                   help="building, g8, g10, or a .npz (A, B, C, optional D and invertible "
+                        "descriptor E) / .json (num, den) file")
+    p.add_argument("--center", choices=CENTRES, default="idm",
+                   help="cluster-centre rule (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the GA and of IRKA (default: %(default)s)")
     p.add_argument("--t-final", type=float, default=None,
-                   help="step-response horizon in s (default: 5 time constants)")
-    p.add_argument("--points", type=int, default=2001, help="grid points (default 2001)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+                   help="step-response horizon in s (default: 5 time constants of the "
+                        "slowest stable pole)")
+    p.add_argument("--points", type=int, default=2001,
+                   help="step-response grid points (default: %(default)s)")
+    p.add_argument("--json", action="store_true", help="print one JSON object (default: off)")
 
 
 def register(sub) -> None:
     """Add the ``reduce`` and ``compare`` sub-commands."""
-    p = sub.add_parser("reduce", help="reduce a linear model")
+    p = sub.add_parser("reduce", help="reduce a linear model to ORDER states")
     _common(p)
-    p.add_argument("--order", type=int, required=True)
-    p.add_argument("--method", choices=METHODS, default="hcpe")
-    p.add_argument("--numerator", choices=NUMERATORS, default="pade")
-    p.add_argument("--ga-init", choices=GA_INITS, default="semi-random")
-    p.add_argument("--refine", action="store_true", help="refine poles (with --numerator ls)")
-    p.add_argument("--feedthrough", action="store_true", help="fit a direct term (ls)")
-    p.add_argument("--plot", metavar="FILE", help="write a step-response comparison figure")
+    p.add_argument("--order", type=int, required=True,
+                   help="number of states of the reduced model, MIMO too; kept unstable and "
+                        "imaginary-axis poles count (required)")
+    p.add_argument("--method", choices=METHODS + tuple(ALIASES), default="hcpe",
+                   help="reduction method; truncate = bt and matchdc = spa, as in "
+                        "control.balred (default: %(default)s)")
+    p.add_argument("--numerator", choices=NUMERATORS, default="pade",
+                   help="numerator of the clustering methods (default: %(default)s)")
+    p.add_argument("--ga-init", choices=GA_INITS, default="semi-random",
+                   help="GA initial population (default: %(default)s)")
+    p.add_argument("--popsize", type=int, default=20,
+                   help="GA population per parameter (default: %(default)s)")
+    p.add_argument("--maxiter", type=int, default=400,
+                   help="GA generations (default: %(default)s)")
+    p.add_argument("--max-units", type=int, default=40,
+                   help="above this many clustering units a pre-clustering stage runs "
+                        "(default: %(default)s)")
+    p.add_argument("--refine", action="store_true",
+                   help="refine poles (with --numerator ls; default: off)")
+    p.add_argument("--feedthrough", action="store_true",
+                   help="fit a direct term (with --numerator ls; default: off)")
+    p.add_argument("--stabilize", action="store_true",
+                   help="reduce the LQR closed loop of an unstable plant instead of keeping "
+                        "its unstable poles (default: off)")
+    p.add_argument("--plot", metavar="FILE",
+                   help="write a step-response comparison figure (default: none)")
     p.set_defaults(func=_reduce)
 
     p = sub.add_parser("compare", help="every reduction method side by side")
     _common(p)
-    p.add_argument("--orders", default="2..12", help="e.g. 2..12 or 2,3,6")
-    p.add_argument("--methods", default=None, help=f"comma list from {','.join(ROWS)}")
+    p.add_argument("--orders", default="2..12",
+                   help="orders (states), e.g. 2..12 or 2,3,6 (default: %(default)s)")
+    p.add_argument("--methods", default=None,
+                   help=f"comma list from {','.join(ROWS)} (default: all)")
     p.set_defaults(func=_compare)

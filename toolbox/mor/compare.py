@@ -138,6 +138,7 @@ def compare(sys: control.StateSpace | control.TransferFunction, orders: Sequence
                 red = refined_model(res, order, feedthrough=ft)[0]
             else:
                 red = res.model(order)
+            red = res.exact_order(red, order)
         wall = time.perf_counter() - t0 + base_time
         e2 = (y0 - _step(red, grid)) ** 2
         rows.append(Row(method=method, order=order, step_mse=float(np.mean(e2)),

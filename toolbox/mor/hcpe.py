@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 import scipy.cluster.hierarchy as sch
+from scipy.spatial import cKDTree
 
 from toolbox.mor import numerators as nums
 from toolbox.mor.centres import CENTRES, cluster_centre
@@ -44,6 +45,12 @@ METHODS = ("hcpe", "euclid")
 
 #: Relative ridge on the equilibrated Gram matrix used to rank least-squares candidates.
 RIDGE = 1e-12
+#: Above ``max_units`` clusters a cluster merges only with its NEIGHBOURS nearest clusters.
+NEIGHBOURS = 4
+#: Lazy search (more than ``max_units`` units): the RESCORE best stale scores are rescored.
+RESCORE = 6
+#: Above this many units a Ward pre-stage groups them to this many first.
+PRESTAGE_UNITS = 150
 
 
 @dataclass
@@ -120,7 +127,10 @@ class _Evaluator:
             rho = nums.pade_residues(units, *self.modal)
             if rho is not None and np.all(np.isfinite(rho)):
                 return nums.theta_from_residues(units, rho)
-        return nums.pade(taylor(), self.moments)
+        try:
+            return nums.pade(taylor(), self.moments)
+        except ValueError:  # the moments overflow: no Pade numerator for these poles
+            return np.full((taylor().shape[1], self.q), np.nan)
 
     def _columns(self, p: complex) -> tuple[np.ndarray, np.ndarray]:
         if p not in self._cols:
@@ -221,6 +231,22 @@ class _LevelScorer:
         res = self.y - self.Phi @ full - phi_c @ theta[keep.size:]
         mse = float(np.mean(res * res))
         return mse if np.isfinite(mse) else np.inf
+
+
+def _near_pairs(centres: np.ndarray, pairs: list[tuple[int, int]], k: int
+                ) -> list[tuple[int, int]]:
+    """The pairs among each cluster's ``k`` nearest clusters of its kind, in
+    ``(log|c|, log(-Re c))`` (order of magnitude and decay rate)."""
+    feats = np.column_stack([np.log(np.abs(centres)), np.log(-centres.real)])
+    allowed: set[tuple[int, int]] = set()
+    for kind in (True, False):
+        idx = np.flatnonzero((centres.imag == 0) == kind)
+        if idx.size < 2:
+            continue
+        _, nb = cKDTree(feats[idx]).query(feats[idx], k=min(k + 1, idx.size))
+        for a, row in zip(idx, nb):
+            allowed.update((min(a, b), max(a, b)) for b in idx[row[1:]] if b != a)
+    return [ij for ij in pairs if ij in allowed]
 
 
 @dataclass
@@ -367,11 +393,15 @@ class HCPEResult:
         return self._linkage
 
     # -- plots ----------------------------------------------------------------------
-    def plot(self, **kwargs):
-        """Dendrogram with the step MSE per level (see :func:`toolbox.mor.plots.dendrogram`)."""
+    def plot(self, **kwargs) -> np.ndarray:
+        """Dendrogram with the step MSE per level (see :func:`toolbox.mor.plots.dendrogram`).
+
+        Returns the figure's axes (``axes[0].figure`` is the Figure), not the Figure, so that
+        ``res.plot()`` as the last line of a notebook cell draws the figure once.
+        """
         from toolbox.mor.plots import dendrogram
 
-        return dendrogram(self, **kwargs)
+        return np.array(dendrogram(self, **kwargs).axes)
 
     # -- GA -------------------------------------------------------------------------
     def ga(self, order: int, *, init: str = "semi-random", seed: int = 0,
@@ -527,7 +557,9 @@ def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "idm
     prep = prepare(as_statespace(sys), t=t, stabilize_with=stabilize)
     units = prep.units
     n_units = units.size
-    groups, pre = _prestage(units, max_units, center)
+    groups, pre = _prestage(units, max(PRESTAGE_UNITS, max_units), center)
+    if len(groups) > max_units:
+        pre = dict(pre or {}, neighbours=NEIGHBOURS, exhaustive_below=max_units)
     n_params = sum(1 if units[g[0]].imag == 0 else 2 for g in groups)
     ev = _Evaluator(prep, "pade" if numerator == "ga" else numerator, feedthrough, n_params)
 
@@ -556,6 +588,8 @@ def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "idm
                                  np.array([c.centre for c in clusters]), mse, theta, d, (), 0)]
     top = 0.0
     centre_cache: dict[tuple[int, int], complex] = {}
+    lazy = len(clusters) > max_units
+    stale: dict[tuple[int, int], float] = {}
     for _ in progress(range(2 * len(clusters)), desc=f"{method}-{numerator}", unit="order",
                       total=levels[0].order - min_order,
                       count=lambda: levels[0].order - levels[-1].order,
@@ -595,14 +629,16 @@ def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "idm
                                 np.array([x.centre for x in clusters]), mse, theta, d,
                                 merged_ids, len(scored)))
             continue
+        here = np.array([x.centre for x in clusters])
         if method == "euclid":
             choice = [min(pairs, key=lambda ij: abs(clusters[ij[0]].centre -
                                                     clusters[ij[1]].centre))]
+        elif len(clusters) > max_units:
+            choice = _near_pairs(here, pairs, NEIGHBOURS) or pairs
         else:
             choice = pairs
         scorer = ev.level([x.centre for x in clusters]) if len(choice) > 1 else None
-        here = np.array([x.centre for x in clusters])
-        best = None
+        cands, exact = [], []
         for i, j in choice:
             key = (clusters[i].id, clusters[j].id)
             if key not in centre_cache:
@@ -610,12 +646,29 @@ def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "idm
                 centre_cache[key] = cluster_centre(units[list(mem)], center)
             c = centre_cache[key]
             clash = np.abs(np.delete(here, [i, j]) - c) <= REPEAT_RTOL * max(1.0, abs(c))
-            if scorer is None or clash.any():
+            (exact if scorer is None or clash.any() else cands).append((i, j, c))
+        if lazy and method == "hcpe":
+            # Candidates scored at an earlier level keep their stale score (as an MSE
+            # change against their level); only new pairs and the RESCORE best stale ones
+            # are scored again.
+            key_of = {(i, j): (clusters[i].id, clusters[j].id) for i, j, _ in exact + cands}
+            fresh = [x for x in exact + cands if key_of[x[:2]] not in stale]
+            old = sorted((x for x in exact + cands if key_of[x[:2]] in stale),
+                         key=lambda x: stale[key_of[x[:2]]])
+            todo = {x[:2] for x in fresh + old[:RESCORE]}
+            exact = [x for x in exact if x[:2] in todo]
+            cands = [x for x in cands if x[:2] in todo]
+        best = None
+        for (i, j, c), is_exact in [(x, True) for x in exact] + [(x, False) for x in cands]:
+            if is_exact:
                 score = ev.fit(PoleSet.from_units(np.append(np.delete(here, [i, j]), c)))[0]
             else:
                 score = scorer.score(i, j, c)
+            if lazy:
+                stale[(clusters[i].id, clusters[j].id)] = score - levels[-1].mse
             if best is None or score < best[0]:
                 best = (score, i, j, c)
+        n_scored = len(exact) + len(cands)
         _, i, j, c = best
         mem = clusters[i].members + clusters[j].members
         mse, theta, d = ev.fit(PoleSet.from_units(np.append(np.delete(here, [i, j]), c)))
@@ -627,7 +680,7 @@ def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "idm
         clusters = [x for k, x in enumerate(clusters) if k not in (i, j)] + [merged]
         levels.append(Level(order_of(clusters), [x.members for x in clusters],
                             np.array([x.centre for x in clusters]), mse, theta, d,
-                            (int(rows[-1][0]), int(rows[-1][1])), len(choice)))
+                            (int(rows[-1][0]), int(rows[-1][1])), n_scored))
     while len(clusters) > 1:  # complete the tree across kinds for scipy
         a, b = clusters[0], clusters[1]
         rows.append([a.id, b.id, top, len(a.members) + len(b.members)])

@@ -16,6 +16,7 @@ from math import comb, factorial
 
 import control
 import numpy as np
+from scipy.optimize import least_squares
 
 #: Two poles closer than this (relative) are treated as one repeated pole.
 REPEAT_RTOL = 1e-10
@@ -174,9 +175,11 @@ class FitData:
     feedthrough: bool = False
 
 
-#: Alternating least squares stops when the relative MSE decrease falls below this.
-ALS_RTOL = 1e-9
-ALS_MAXITER = 300
+#: Alternating least squares stops when the relative MSE decrease falls below this (or after
+#: ``ALS_MAXITER`` sweeps); a joint Gauss-Newton polish of ``POLISH_NFEV`` evaluations follows.
+ALS_RTOL = 1e-6
+ALS_MAXITER = 100
+POLISH_NFEV = 100
 
 
 def _lstsq(M: np.ndarray, Y: np.ndarray) -> np.ndarray:
@@ -227,7 +230,8 @@ def rank_one_fit(poles: PoleSet, thetas: list[np.ndarray], d: np.ndarray, fit: F
     ``C`` (and ``D`` with ``fit.feedthrough``) are found by alternating least squares on
     the step-response MSE over ``fit.t``: for fixed ``B`` the step response is linear in
     ``C``, for fixed ``C`` in ``B``, so each half-step is an exact least-squares solve and
-    the MSE never increases. Each start in ``thetas`` (per-channel numerators over the common
+    the MSE never increases; a joint Gauss-Newton polish over ``(B, C)`` follows, kept only
+    if it lowers the MSE. Each start in ``thetas`` (per-channel numerators over the common
     denominator, ``(n_params, p, m)``) is replaced by its best rank-one residues
     (:func:`_rank_one_start`); the best end point is returned.
 
@@ -273,6 +277,34 @@ def rank_one_fit(poles: PoleSet, thetas: list[np.ndarray], d: np.ndarray, fit: F
         res = fit.y - D[None] - np.einsum("ia,kab,bj->kij", C, X, B, optimize=True)
         return float(np.mean(res * res))
 
+    def polish(B: np.ndarray, C: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Gauss-Newton on (B, C) jointly (ALS alone converges slowly near the optimum)."""
+        nb = n * m
+
+        def split(x):
+            return x[:nb].reshape(n, m), x[nb:].reshape(p, n)
+
+        def residual(x):
+            Bx, Cx = split(x)
+            return (np.einsum("ia,kab,bj->kij", Cx, X, Bx, optimize=True)
+                    - (fit.y - D[None])).ravel()
+
+        def jacobian(x):
+            Bx, Cx = split(x)
+            CX = np.einsum("ia,kab->kib", Cx, X)                   # d y_kij / d B_bj
+            XB = np.einsum("kab,bj->kaj", X, Bx)                   # d y_kij / d C_ia
+            J = np.zeros((N, p, m, nb + p * n))
+            for j in range(m):
+                J[:, :, j, j:nb:m] = CX
+            for i in range(p):
+                J[:, i, :, nb + i * n:nb + (i + 1) * n] = XB.transpose(0, 2, 1)
+            return J.reshape(N * p * m, -1)
+
+        sol = least_squares(residual, np.concatenate([B.ravel(), C.ravel()]), jac=jacobian,
+                            method="lm", x_scale="jac", max_nfev=POLISH_NFEV, xtol=1e-15,
+                            ftol=1e-15, gtol=1e-15)
+        return split(sol.x)
+
     best = None
     for theta in thetas:
         B, C = _rank_one_start(poles, theta.reshape(n, p, m))
@@ -289,6 +321,10 @@ def rank_one_fit(poles: PoleSet, thetas: list[np.ndarray], d: np.ndarray, fit: F
         if best is None or err < best[0]:
             best = (err, B, C, D)
     err, B, C, D = best
+    Bp, Cp = polish(B, C, D)
+    if mse(Bp, Cp, D) < err:
+        B, C = Bp, Cp
+        err = mse(B, C, D)
     # Balance each pole's input and output weights (any scalar moves between them freely).
     i = 0
     for pole, mult in poles.groups:

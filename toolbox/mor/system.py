@@ -334,8 +334,9 @@ def prepare(sys: control.StateSpace, *, t: object = None, stabilize_with: object
     rest = poles[~keep]
     if rest.size == 0:
         raise ValueError(f"sys: all {poles.size} poles are unstable or on the imaginary axis, "
-                         "and those are kept exactly: nothing is left to cluster "
-                         "(use method='bt' or 'spa', or pass stabilize='lqr')")
+                         "and those are kept exactly: nothing is left to reduce "
+                         "(stabilize='lqr' reduces the closed loop under LQR state feedback "
+                         "instead)")
     units = np.concatenate([np.real(rest[np.imag(rest) == 0]), rest[np.imag(rest) > 0]])
     t = default_time_grid(rest, n_points) if t is None else check_time_grid(t)
     A, B, C, D = (np.asarray(getattr(sys, k), dtype=float) for k in "ABCD")
