@@ -243,6 +243,12 @@ def _cluster(ss: control.StateSpace, orders: list[int], method: str, numerator: 
                              kept_poles=res.kept_poles, stabilizing_gain=res.stabilizing_gain,
                              hierarchy=res)
         if numerator == "ga":
+            n_par = res.level(order).theta.size
+            if popsize * n_par < 5:
+                raise ValueError(f"popsize={popsize} gives a GA population of "
+                                 f"{popsize * n_par} for {n_par} numerator parameter(s); "
+                                 f"scipy's differential evolution needs at least 5, so "
+                                 f"popsize >= {-(-5 // n_par)}")
             model, info.ga = res.ga(order, init=ga_init, seed=seed, popsize=popsize,
                                     maxiter=maxiter)
         elif refine:
