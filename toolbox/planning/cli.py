@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from toolbox.sim import video
+
 ROBOTS = (1, 2, 5)
 
 
@@ -41,6 +43,7 @@ def register(subparsers: Any) -> None:
                      help="do not add the obstacle mid-run")
     cmd.add_argument("--time-limit", type=float, default=120.0,
                      help="simulated seconds per robot (default 120)")
+    video.add_options(cmd, "every robot's drive, one after the other")
     cmd.add_argument("--json", action="store_true", help="print one JSON object")
     cmd.set_defaults(func=_plan)
 
@@ -52,9 +55,21 @@ def _plan(args: argparse.Namespace) -> int:
         raise ValueError(f"--episodes={args.episodes} is not allowed; allowed: an integer >= 1")
     if not args.time_limit > 0:
         raise ValueError(f"--time-limit={args.time_limit} is not allowed; allowed: > 0 seconds")
+    video.check_args(args)
     res = plan_arena(args.robots, seed=args.seed, episodes=args.episodes,
                      new_obstacle=not args.no_new_obstacle, time_limit=args.time_limit)
     report = {"world": args.world, "seed": args.seed, **res.summary()}
+    if args.render and res.drives:
+        from toolbox.sim.watch import arena_watch
+
+        report["render"] = arena_watch(res.drives).write(
+            args.render, fps=args.fps, width=args.width, height=args.height)
+    elif args.render:
+        import sys
+
+        report["render"] = None
+        sys.stderr.write(f"toolbox plan: --render {args.render}: no robot was driven (no greedy "
+                         "path reached the goal), no file written\n")
     if args.json:
         from toolbox.base import emit_json
 

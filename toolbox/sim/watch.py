@@ -316,6 +316,33 @@ def arena_frames(model: Any, drive: Any) -> tuple[np.ndarray, np.ndarray]:
     return qpos, mocap
 
 
+def arena_watch(drives: list[Any]) -> Watch:
+    """The drives of :func:`toolbox.planning.arena.plan_arena` one after the other, as one
+    :class:`Watch` of the arena seen from above.
+
+    Examples
+    --------
+    >>> from toolbox.planning.arena import DriveResult
+    >>> run = DriveResult(np.zeros((4, 3)), 0, 1.0, 0.0, False, 0.16, None, [(0, 0), (1, 0)])
+    >>> arena_watch([run, run]).qpos.shape
+    (8, 6)
+    >>> arena_watch([])
+    Traceback (most recent call last):
+    ...
+    ValueError: --render: no robot was driven (no greedy path reached the goal); nothing to show
+    """
+    from toolbox.planning import arena as arena_mod
+
+    if not drives:
+        raise ValueError("--render: no robot was driven (no greedy path reached the goal); "
+                         "nothing to show")
+    model = arena_mod.build_model()
+    rows = [arena_frames(model, d) for d in drives]
+    report = {"robots_shown": len(drives)}
+    return Watch(model, np.concatenate([q for q, _ in rows]), arena_mod.CONTROL_PERIOD, report,
+                 camera="above", mocap_pos=np.concatenate([m for _, m in rows]))
+
+
 def arena(*, seconds: float = 60.0, seed: int = 0, new_obstacle: bool = True) -> Watch:
     """The fuzzy obstacle avoider driving the MJCF robot through the arena along the grid's
     shortest path (waypoints by line of sight), from a seeded heading, with the box added
