@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import nbformat
@@ -13,19 +14,38 @@ from nbclient import NotebookClient
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 
 
-@pytest.fixture
-def run_notebook(monkeypatch) -> Callable[[str, int], str]:
-    """Execute ``notebooks/NAME`` in fast mode (TOOLBOX_FAST=1) and return its printed text."""
+@dataclass
+class NotebookRun:
+    """An executed notebook: its printed text, how many images and HTML5 videos it displayed."""
 
-    def run(name: str, timeout: int = 300) -> str:
+    text: str
+    images: int
+    videos: int
+    notebook: nbformat.NotebookNode
+
+
+@pytest.fixture
+def run_notebook(monkeypatch) -> Callable[[str, int], NotebookRun]:
+    """Execute ``notebooks/NAME`` in fast mode (TOOLBOX_FAST=1) as a student's Jupyter does.
+
+    The kernel gets no ``MPLBACKEND`` (``make test`` sets Agg), so it draws with its own inline
+    backend and figures show as ``image/png`` outputs.
+    """
+
+    def run(name: str, timeout: int = 300) -> NotebookRun:
         monkeypatch.setenv("TOOLBOX_FAST", "1")
-        monkeypatch.setenv("MPLBACKEND", "Agg")
+        monkeypatch.delenv("MPLBACKEND", raising=False)
         monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "disable"))
-        nb = nbformat.read(NOTEBOOKS / name, as_version=4)
+        path = NOTEBOOKS / name
+        nb = nbformat.read(path, as_version=4)
         NotebookClient(nb, timeout=timeout, kernel_name="python3",
-                       resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()
-        return "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
-                       for o in c.get("outputs", []))
+                       resources={"metadata": {"path": str(path.parent)}}).execute()
+        outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
+        text = "".join(o.get("text", "") for o in outputs)
+        assert "TqdmWarning" not in text and "Warning:" not in text, text[:2000]
+        images = sum("image/png" in o.get("data", {}) for o in outputs)
+        videos = sum("<video" in o.get("data", {}).get("text/html", "") for o in outputs)
+        return NotebookRun(text, images, videos, nb)
 
     return run
 

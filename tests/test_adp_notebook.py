@@ -10,7 +10,11 @@ import re
 
 
 def test_adp_cartpole_notebook_runs(run_notebook):
-    text = run_notebook("04_adp_cartpole.ipynb", timeout=600)
+    run = run_notebook("04_adp_cartpole.ipynb", timeout=600)
+    assert run.images >= 1  # figures show inline
+    assert run.text.count("not answered yet") >= 2  # the exercise checks ran
+    assert run.videos == 1 or "no video here: " in run.text  # MuJoCo, unless GL is off
+    text = run.text
     assert re.search(r"adhdp : success \d+% of 3 runs", text)
     assert re.search(r"nshdp : success \d+% of 3 runs", text)
     assert "LQR gain K" in text and "LQR: largest |theta|" in text

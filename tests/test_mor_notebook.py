@@ -4,7 +4,10 @@ from __future__ import annotations
 
 
 def test_notebook_runs_and_reports_the_seed_comparison(run_notebook):
-    text = run_notebook("01_model_reduction.ipynb")
+    run = run_notebook("01_model_reduction.ipynb")
+    assert run.images >= 1  # figures show inline
+    assert run.text.count("not answered yet") >= 2  # the exercise checks ran
+    text = run.text
     dc = float(text.split("DC gain:")[1].split()[0])
     assert abs(dc - 1.0) < 1e-9  # G8(0) = 1, kept by the Pade numerator
     hcpe6 = float(text.split("order 6 step MSE (HC-PE-PA):")[1].split()[0])

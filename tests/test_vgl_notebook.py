@@ -4,7 +4,11 @@ from __future__ import annotations
 
 
 def test_notebook_runs_in_fast_mode(run_notebook):
-    text = run_notebook("05_value_gradient_robot.ipynb", timeout=120)
+    run = run_notebook("05_value_gradient_robot.ipynb", timeout=120)
+    assert run.images >= 1  # figures show inline
+    assert run.text.count("not answered yet") >= 2  # the exercise checks ran
+    assert run.videos == 1 or "no video here: " in run.text  # MuJoCo, unless GL is off
+    text = run.text
     assert "diverged 0 of 2" in text
     lqr = float(text.split("LQR MSE ")[1].split(",")[0])
     assert 0.15 < lqr < 0.3  # the LQR reference of tests/test_vgl.py's task
