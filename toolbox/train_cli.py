@@ -28,6 +28,7 @@ from types import ModuleType
 from typing import Any
 
 from toolbox.base import check_memory, count, refuse_options
+from toolbox.sim import video
 
 #: ``train`` options by destination name -> flag (for :func:`toolbox.base.refuse_options`).
 OPTION_FLAGS = {"lam": "--lambda", "gamma": "--gamma", "lr_critic": "--lr-critic",
@@ -184,6 +185,7 @@ def register(subparsers: Any) -> None:
     evaluate.add_argument("--seed", type=int, default=0,
                           help="seed of the replay's initial states and noise")
     evaluate.add_argument("--json", action="store_true", help="print one JSON object")
+    video.add_options(evaluate, "the agents on their MJCF plant for --steps steps (default 10 s)")
     evaluate.set_defaults(func=_evaluate)
 
 
@@ -260,4 +262,17 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.steps is not None and args.steps < 1:
         raise ValueError(f"--steps={args.steps} is not allowed; allowed: an integer >= 1 "
                          "(leave it out for the training's steps)")
-    return int(_module(_saved_family(args.dir)).evaluate_command(args) or 0)
+    video.check_args(args)
+    status = int(_module(_saved_family(args.dir)).evaluate_command(args) or 0)
+    if args.render:
+        import sys
+
+        from toolbox.sim.watch import saved_agent
+
+        shown = saved_agent(args.dir, steps=args.steps, seed=args.seed)
+        out = shown.write(args.render, fps=args.fps, width=args.width, height=args.height)
+        sys.stderr.write(f"toolbox evaluate: --render {args.render}: {out['frames']} frames at "
+                         f"{out['fps']:g} fps, {out['width']}x{out['height']}, run "
+                         f"{shown.report['shown_run']} of {shown.report['runs']} on the MJCF "
+                         "plant\n")
+    return status

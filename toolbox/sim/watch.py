@@ -155,8 +155,8 @@ def hdp_agent(folder: str, *, seconds: float = 10.0, seed: int = 0,
     agent, task, meta = io.load(folder)
     if not isinstance(task, CartPole):
         raise ValueError(  # noqa: TRY004 (a wrong saved plant is a bad argument value)
-            f"agent:{folder} was trained on {meta['plant']!r}; allowed for simulate cartpole: "
-            "agents of cartpole or mjcf:cartpole")
+            f"the agent in {folder} was trained on {meta['plant']!r}; allowed in MuJoCo: "
+            "HDP-family agents of cartpole or mjcf:cartpole")
     shared = {f.name: getattr(task, f.name) for f in dataclasses.fields(CartPole)
               if f.name != "name"}
     plant = MjcfCartPole(**shared)
@@ -178,6 +178,32 @@ def hdp_agent(folder: str, *, seconds: float = 10.0, seed: int = 0,
               "seconds_up_per_run": (up * plant.params.dt).tolist(), "shown_run": shown,
               "shown_final_theta_deg": math.degrees(float(trajectory[-1, 1]))}
     return Watch(plant.model, trajectory, float(plant.params.dt), report)
+
+
+def saved_agent(folder: str, *, steps: int | None = None, seed: int = 0) -> Watch:
+    """A saved agent (``toolbox train ... --save DIR``) on its MJCF plant: an HDP-family
+    cart-pole actor (:func:`hdp_agent`) or a value-gradient robot actor (:func:`robot`), for
+    ``steps`` control steps (default 10 s).
+
+    Examples
+    --------
+    >>> saved_agent("/nonexistent")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: /nonexistent holds no saved agent (no agent.json)
+    """
+    import json
+    from pathlib import Path
+
+    meta = Path(folder) / "agent.json"
+    if not meta.is_file():
+        raise FileNotFoundError(f"{folder} holds no saved agent (no agent.json)")
+    family = json.loads(meta.read_text()).get("family", "hdp")
+    period = 0.02 if family == "hdp" else 0.01
+    seconds = 10.0 if steps is None else steps * period
+    if family == "hdp":
+        return hdp_agent(folder, seconds=seconds, seed=seed)
+    return robot("agent", folder=folder, seconds=seconds, seed=seed)
 
 
 def _circle_radius(xy: np.ndarray) -> float:
@@ -219,8 +245,8 @@ def robot(controller: str = "computed-torque", *, seconds: float = 10.0, seed: i
 
         agent, meta = io.load(folder)
         if meta["plant"] not in ("diffdrive", "mjcf:diffdrive"):
-            raise ValueError(f"agent:{folder} was trained on {meta['plant']!r}; allowed for "
-                             "simulate diffdrive: agents of diffdrive or mjcf:diffdrive")
+            raise ValueError(f"the agent in {folder} was trained on {meta['plant']!r}; allowed "
+                             "in MuJoCo: value-gradient agents of diffdrive or mjcf:diffdrive")
         rho = 0.001 if meta["rho"] is None else meta["rho"]
     elif controller not in ("computed-torque", "lqr"):
         raise ValueError(f"--controller {controller!r} is not allowed for diffdrive; allowed: "
