@@ -26,7 +26,6 @@ import json
 import os
 import socket
 import tempfile
-import threading
 import time
 import warnings
 from collections.abc import Iterator, Sequence
@@ -35,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from toolbox.adp.noise import Noise
+from toolbox.processes import watch_parent
 
 BACKENDS = ("loky", "threading", "dask")
 
@@ -224,7 +224,7 @@ def _round(cells: Sequence[Cell], pending: list[int], results: dict[int, dict[st
     def claimed_jobs(first: int) -> Iterator[Any]:
         i: int | None = first
         while i is not None:
-            yield joblib.delayed(_indexed)(i, cells[i], os.getpid() if backend == "loky" else None)
+            yield joblib.delayed(_indexed)(i, cells[i])
             i = next_claimed()
 
     first = next_claimed()
@@ -234,10 +234,12 @@ def _round(cells: Sequence[Cell], pending: list[int], results: dict[int, dict[st
 
     context = (joblib.parallel_config(backend="dask") if backend == "dask"
                else contextlib.nullcontext())
+    # each loky worker watches this process from its start and ends when it is gone
+    watch = {"initializer": watch_parent, "initargs": (os.getpid(),)} if backend == "loky" else {}
     try:
         with context:
             parallel = joblib.Parallel(n_jobs=n_jobs, backend=None if backend == "dask" else backend,
-                                       return_as="generator_unordered")
+                                       return_as="generator_unordered", **watch)
             for i, summary in parallel(claimed_jobs(first)):
                 results[i] = summary
                 if folder is not None:
@@ -249,27 +251,8 @@ def _round(cells: Sequence[Cell], pending: list[int], results: dict[int, dict[st
     return [i for i in others if not _resume(folder, cells[i], results, i)]
 
 
-def _indexed(i: int, cell: Cell, parent: int | None) -> tuple[int, dict[str, Any]]:
-    if parent is not None:
-        _watch_parent(parent)
+def _indexed(i: int, cell: Cell) -> tuple[int, dict[str, Any]]:
     return i, run_cell(cell)
-
-
-_WATCHED: list[int] = []
-
-
-def _watch_parent(parent: int) -> None:
-    """End this worker process as soon as ``parent`` (the sweep) is gone."""
-    if _WATCHED or os.getpid() == parent:
-        return
-    _WATCHED.append(parent)
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(0.5)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="sweep-parent-watchdog", daemon=True).start()
 
 
 def _resume(folder: Path | None, cell: Cell, results: dict[int, dict[str, Any]], i: int) -> bool:
