@@ -20,7 +20,7 @@ def test_summary_counts_the_unit_that_matters():
     err = io.StringIO()
     with contextlib.redirect_stderr(err), warnings.catch_warnings():
         warnings.simplefilter("error")  # e.g. tqdm's "IProgress not found"
-        for step in progress(range(1, 100), desc="train", unit="step", total=200, enabled=True,
+        for step in progress(range(1, 100), desc="train", unit="step", total=200, enabled=True, delay=0,
                              postfix=lambda: f"{len(finished)}/3 runs finished"):
             if step % 10 == 0:
                 finished.append(step)
@@ -34,8 +34,15 @@ def test_count_replaces_items_and_a_string_buffer_is_not_interactive():
     err = io.StringIO()
     done = [0]
     with contextlib.redirect_stderr(err):
-        for _ in progress(range(4), desc="merge", unit="order", total=8, enabled=True,
+        for _ in progress(range(4), desc="merge", unit="order", total=8, enabled=True, delay=0,
                           count=lambda: done[0]):
             done[0] += 2
     assert err.getvalue().splitlines()[-1].startswith("merge: 8/8 orders in ")
     assert not interactive(io.StringIO())
+
+
+def test_quick_work_prints_nothing_even_where_a_person_reads():
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert sum(progress(range(3), desc="quick", enabled=True)) == 3
+    assert err.getvalue() == ""

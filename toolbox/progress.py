@@ -1,7 +1,8 @@
 """Progress bars a person can read: done/total, an ETA and a one-line summary, on stderr only.
 
 A bar is drawn when stderr is a terminal or a Jupyter kernel's stream (as plain text: no
-ipywidgets needed, so no ``TqdmWarning``), and nothing at all otherwise (pipes, CI, files).
+ipywidgets needed, so no ``TqdmWarning``), and nothing at all otherwise (pipes, CI, files). Work
+that ends within ``delay`` seconds (default 1) shows neither bar nor summary.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ def interactive(stream=None) -> bool:
 def progress(iterable: Iterable[T], *, desc: str = "", total: int | None = None,
              unit: str = "it", count: Callable[[], int] | None = None,
              postfix: Callable[[], str] | None = None,
-             enabled: bool | None = None) -> Iterator[T]:
+             enabled: bool | None = None, delay: float = 1.0) -> Iterator[T]:
     """Iterate over ``iterable`` with a progress bar on stderr and a summary line at the end.
 
     Parameters
@@ -52,6 +53,7 @@ def progress(iterable: Iterable[T], *, desc: str = "", total: int | None = None,
     postfix : a short status after the bar (read after each step), e.g. ``"2/3 runs finished"``;
         it also ends the summary line.
     enabled : draw it (default: when :func:`interactive`).
+    delay : seconds before the bar appears; work done sooner prints no summary either.
 
     Returns
     -------
@@ -64,7 +66,7 @@ def progress(iterable: Iterable[T], *, desc: str = "", total: int | None = None,
     >>> import io, contextlib
     >>> err = io.StringIO()
     >>> with contextlib.redirect_stderr(err):
-    ...     items = list(progress(range(4), desc="demo", unit="run", enabled=True,
+    ...     items = list(progress(range(4), desc="demo", unit="run", enabled=True, delay=0,
     ...                           postfix=lambda: "all done"))
     >>> err.getvalue().splitlines()[-1].split(" in ")[0]
     'demo: 4/4 runs'
@@ -75,14 +77,15 @@ def progress(iterable: Iterable[T], *, desc: str = "", total: int | None = None,
         return iter(iterable)
     if total is None and hasattr(iterable, "__len__"):
         total = len(iterable)  # type: ignore[arg-type]
-    return _bar(iterable, desc, total, unit, count, postfix)
+    return _bar(iterable, desc, total, unit, count, postfix, delay)
 
 
 def _bar(iterable: Iterable[T], desc: str, total: int | None, unit: str,
-         count: Callable[[], int] | None, postfix: Callable[[], str] | None) -> Iterator[T]:
+         count: Callable[[], int] | None, postfix: Callable[[], str] | None,
+         delay: float) -> Iterator[T]:
     units = unit if unit.endswith("s") else f"{unit}s"
     bar = tqdm(desc=desc, total=total, unit=f" {units}", file=sys.stderr, leave=False,
-               mininterval=_REFRESH_S, dynamic_ncols=True)
+               mininterval=_REFRESH_S, dynamic_ncols=True, delay=delay)
     start = last = time.perf_counter()
     items = 0
     try:
@@ -98,7 +101,9 @@ def _bar(iterable: Iterable[T], desc: str, total: int | None, unit: str,
     finally:
         bar.close()
         done = count() if count is not None else items
-        of = f"/{total}" if total is not None else ""
-        tail = f", {postfix()}" if postfix is not None else ""
-        print(f"{desc}: {done}{of} {units} in {time.perf_counter() - start:.1f} s{tail}",
-              file=sys.stderr, flush=True)
+        elapsed = time.perf_counter() - start
+        if elapsed >= delay:
+            of = f"/{total}" if total is not None else ""
+            tail = f", {postfix()}" if postfix is not None else ""
+            print(f"{desc}: {done}{of} {units} in {elapsed:.1f} s{tail}", file=sys.stderr,
+                  flush=True)
