@@ -21,8 +21,11 @@ from typing import Any, Protocol
 import numpy as np
 import torch
 
+from toolbox.adp.cartpole_task import CartPole, cartpole_step_torch
 from toolbox.adp.common import DTYPE
-from toolbox.models import cartpole as cartpole_model
+
+__all__ = ["KNOWN", "LAZY", "REGISTRY", "CartPole", "Entry", "LinearQuadratic", "Task",
+           "cartpole_step_torch", "entry", "make", "register"]
 
 
 class Task(Protocol):
@@ -55,119 +58,6 @@ class Task(Protocol):
 
     def reward_grad_u(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """``d r / d u`` (model-based HDP's actor needs it)."""
-
-
-def cartpole_step_torch(x: torch.Tensor, force: torch.Tensor,
-                        p: cartpole_model.CartPoleParams = cartpole_model.DEFAULT,
-                        integrator: str = "euler", dt: float | None = None) -> torch.Tensor:
-    """One batched step of the Si & Wang cart-pole, the equations of ``models/cartpole.py``.
-
-    Parameters
-    ----------
-    x : ``(R, 4)`` states ``[x, theta, x_dot, theta_dot]``.
-    force : ``(R,)`` force on the cart, N.
-    p : plant parameters.
-    integrator : ``"euler"`` (the plant's own scheme) or ``"rk4"``.
-    dt : step, s (default ``p.dt``).
-
-    Examples
-    --------
-    >>> x = torch.zeros(1, 4, dtype=torch.float64)
-    >>> float(cartpole_step_torch(x, torch.tensor([10.0], dtype=torch.float64))[0, 2])
-    0.1951219512195122
-    """
-    h = p.dt if dt is None else dt
-
-    def f(s: torch.Tensor) -> torch.Tensor:
-        th, x_d, th_d = s[:, 1], s[:, 2], s[:, 3]
-        total = p.m_c + p.m
-        sin, cos = torch.sin(th), torch.cos(th)
-        friction = p.mu_c * torch.sign(x_d)
-        th_dd = ((p.g * sin + cos * (-force - p.m * p.l * th_d**2 * sin + friction) / total
-                  - p.mu_p * th_d / (p.m * p.l))
-                 / (p.l * (4.0 / 3.0 - p.m * cos**2 / total)))
-        x_dd = (force + p.m * p.l * (th_d**2 * sin - th_dd * cos) - friction) / total
-        return torch.stack([x_d, th_d, x_dd, th_dd], dim=1)
-
-    if integrator == "euler":
-        return x + h * f(x)
-    if integrator == "rk4":
-        k1 = f(x)
-        k2 = f(x + h / 2 * k1)
-        k3 = f(x + h / 2 * k2)
-        k4 = f(x + h * k3)
-        return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    raise ValueError(f"integrator={integrator!r} is not known; allowed: euler, rk4")
-
-
-@dataclass
-class CartPole:
-    """Si & Wang cart-pole balancing on the analytic twin (``models/cartpole.py``), batched.
-
-    Reinforcement -1 at failure (``|theta| > 12 deg`` or ``|x| > 2.4 m``), 0 otherwise. The actor
-    output ``u`` in ``[-1, 1]`` becomes ``F = 10 sign(u)`` N (``binary``, Si & Wang) or
-    ``F = 10 u``. Each run draws its initial pole angle uniform in ``[-init_angle, init_angle]``
-    (cart at rest at 0); every later trial restarts from a fresh draw in the same range
-    (``redraw``, the default; ``redraw=False`` restarts each trial from the run's first state).
-    The agents see the state divided by
-    ``obs_scale`` (the failure box and typical rates map to about +/-1).
-
-    Examples
-    --------
-    >>> task = CartPole()
-    >>> x0 = task.initial_states(3, torch.Generator().manual_seed(0))
-    >>> tuple(x0.shape), bool((x0[:, 1].abs() <= task.init_angle).all())
-    ((3, 4), True)
-    """
-
-    params: cartpole_model.CartPoleParams = cartpole_model.DEFAULT
-    binary: bool = True
-    integrator: str = "euler"
-    init_angle: float = 0.1
-    redraw: bool = True
-    obs_scale: tuple[float, ...] = (2.4, math.radians(12.0), 1.5, 2.0)
-    name: str = "cartpole"
-    mode: str = "balance"
-    obs_dim: int = 4
-    act_dim: int = 1
-    episode_steps: int = 0
-
-    def initial_states(self, runs: int, generator: torch.Generator) -> torch.Tensor:
-        """Pole angle uniform in ``[-init_angle, init_angle]``, everything else zero."""
-        x0 = torch.zeros(runs, 4, dtype=DTYPE)
-        x0[:, 1] = (torch.rand(runs, generator=generator, dtype=DTYPE) * 2 - 1) * self.init_angle
-        return x0
-
-    def restart(self, x0: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
-        """A fresh draw (``redraw``) or the run's initial state."""
-        return self.initial_states(x0.shape[0], generator) if self.redraw else x0.clone()
-
-    def command(self, u: torch.Tensor) -> torch.Tensor:
-        """``sign(u)`` (binary force) or ``u``, in units of ``force_max``."""
-        return torch.where(u >= 0, 1.0, -1.0).to(DTYPE) if self.binary else u.clamp(-1.0, 1.0)
-
-    def step(self, x: torch.Tensor, command: torch.Tensor) -> torch.Tensor:
-        """One control period (0.02 s)."""
-        return cartpole_step_torch(x, self.params.force_max * command[:, 0], self.params,
-                                   self.integrator)
-
-    def failed(self, x: torch.Tensor) -> torch.Tensor:
-        """Si & Wang's failure signal."""
-        return (x[:, 1].abs() > self.params.theta_fail) | (x[:, 0].abs() > self.params.x_fail)
-
-    def reward(self, x: torch.Tensor, u: torch.Tensor,
-               x_next: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """-1 at failure, 0 otherwise."""
-        fail = self.failed(x_next)
-        return -fail.to(DTYPE), fail
-
-    def observe(self, x: torch.Tensor) -> torch.Tensor:
-        """The state divided by ``obs_scale``."""
-        return x / torch.tensor(self.obs_scale, dtype=DTYPE)
-
-    def reward_grad_u(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        """The failure signal has no gradient in ``u``: zero."""
-        return torch.zeros_like(u)
 
 
 @dataclass
@@ -276,17 +166,29 @@ def register(name: str, factory: Callable[..., Any], *, mode: str, summary: str)
     REGISTRY[name] = Entry(factory, mode, summary)
 
 
-#: Modules that register more tasks, imported on first use of a name with their prefix (they
-#: pull in MuJoCo or dm_control, which plain cart-pole training does not need).
-LAZY_MODULES = {"mjcf:": "toolbox.adp.tasks_mjcf", "dmc:": "toolbox.adp.tasks_dmc",
-                "nonlinear": "toolbox.adp.tasks_nonlinear"}
+#: Tasks whose modules pull in MuJoCo or dm_control (which plain cart-pole training does not
+#: need): name -> (module, factory in it, mode, summary), registered on first use of the name.
+#: The modules themselves do not import this registry, so nothing imports in a circle.
+LAZY: dict[str, tuple[str, str, str, str]] = {
+    "mjcf:cartpole": (
+        "toolbox.adp.tasks_mjcf", "MjcfCartPole", "balance",
+        "Si & Wang cart-pole on the MJCF twin (MuJoCo RK4 0.01 s), batched through mujoco.rollout"),
+    "dmc:cartpole-balance": (
+        "toolbox.adp.tasks_dmc", "cartpole_balance", "episodes",
+        ("dm_control suite cartpole-balance (their physics and smooth reward, 1000-step "
+         "episodes), one environment per run")),
+    "nonlinear2": (
+        "toolbox.adp.tasks_nonlinear", "Nonlinear2Task", "episodes",
+        ("nonlinear 2-state discrete-time benchmark (Zhang, Wei & Luo 2008), quadratic cost, "
+         "batched in torch")),
+}
 
 #: Every name ``toolbox train`` accepts for the HDP family, the lazily registered ones included.
-KNOWN = ("cartpole", "lq2", "mjcf:cartpole", "dmc:cartpole-balance", "nonlinear2")
+KNOWN = ("cartpole", "lq2", *LAZY)
 
 
 def entry(name: str) -> Entry:
-    """The registry entry of ``name``, importing the module that registers it if need be.
+    """The registry entry of ``name``, registering a :data:`LAZY` one on first use.
 
     Examples
     --------
@@ -297,10 +199,10 @@ def entry(name: str) -> Entry:
     ...
     ValueError: plant 'cartpool' is not known; allowed: cartpole, dmc:cartpole-balance, lq2, ...
     """
-    if name not in REGISTRY:
-        for prefix, module in LAZY_MODULES.items():
-            if name.startswith(prefix):
-                importlib.import_module(module)
+    if name not in REGISTRY and name in LAZY:
+        module, factory, mode, summary = LAZY[name]
+        register(name, getattr(importlib.import_module(module), factory), mode=mode,
+                 summary=summary)
     if name not in REGISTRY:
         known = sorted(set(KNOWN) | set(REGISTRY))
         raise ValueError(f"plant {name!r} is not known; allowed: {', '.join(known)}")

@@ -32,7 +32,6 @@ import torch
 from dm_control import suite
 from dm_control.rl import control
 
-from toolbox.adp import tasks
 from toolbox.adp.common import DTYPE
 
 
@@ -168,7 +167,12 @@ def make_dmc(name: str = "dmc:cartpole-balance", **options: Any) -> DMCTask:
     return DMCTask(domain, task, **options)
 
 
-tasks.register("dmc:cartpole-balance", lambda **kw: make_dmc("dmc:cartpole-balance", **kw),
-               mode="episodes",
-               summary="dm_control suite cartpole-balance (their physics and smooth reward, "
-                       "1000-step episodes), one environment per run")
+def cartpole_balance(**options: Any) -> DMCTask:
+    """dm_control's ``cartpole-balance`` (``dmc:cartpole-balance`` in :mod:`toolbox.adp.tasks`).
+
+    Examples
+    --------
+    >>> cartpole_balance(time_limit=0.2).episode_steps
+    20
+    """
+    return make_dmc("dmc:cartpole-balance", **options)

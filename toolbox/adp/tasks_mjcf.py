@@ -33,13 +33,13 @@ import numpy as np
 import torch
 from mujoco import rollout
 
-from toolbox.adp import tasks
+from toolbox.adp.cartpole_task import CartPole
 from toolbox.adp.common import DTYPE
 from toolbox.sim.loading import load_model
 
 
 @dataclass
-class MjcfCartPole(tasks.CartPole):
+class MjcfCartPole(CartPole):
     """Si & Wang cart-pole balancing on the MJCF twin, batched (see the module docstring).
 
     Attributes
@@ -87,7 +87,3 @@ class MjcfCartPole(tasks.CartPole):
                               last[:, self._qvel:self._qvel + self.model.nv]], axis=1)
         return torch.as_tensor(out, dtype=DTYPE)
 
-
-tasks.register("mjcf:cartpole", MjcfCartPole, mode="balance",
-               summary="Si & Wang cart-pole on the MJCF twin (MuJoCo RK4 0.01 s), batched "
-                       "through mujoco.rollout")

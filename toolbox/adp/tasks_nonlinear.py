@@ -36,7 +36,6 @@ import numpy as np
 import torch
 from scipy import ndimage
 
-from toolbox.adp import tasks
 from toolbox.adp.common import DTYPE
 from toolbox.models import nonlinear2 as model
 
@@ -266,7 +265,3 @@ class Nonlinear2Task:
         """
         return ((critic_values + self.reference_value(x, points)[None]) ** 2).mean(1)
 
-
-tasks.register("nonlinear2", Nonlinear2Task, mode="episodes",
-               summary="nonlinear 2-state discrete-time benchmark (Zhang, Wei & Luo 2008), "
-                       "quadratic cost, batched in torch")

@@ -120,8 +120,6 @@ def twins(*, runs: int, max_trials: int, success_steps: int, seed: int = 0,
     >>> sorted(out["rows"][0])[:3]
     ['algo', 'diverged', 'mean_trials']
     """
-    import toolbox.adp.tasks_mjcf  # noqa: F401  (registers mjcf:cartpole)
-
     rows = []
     for label, plant in cells:
         algo, options = TWIN_ALGOS[label]
