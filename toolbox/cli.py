@@ -146,7 +146,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     name = f"toolbox {argv[0]}" if argv and argv[0] in _COMMANDS else "toolbox"
     debug = os.environ.get("TOOLBOX_DEBUG", "") not in ("", "0")
     try:
-        args = build_parser(argv[0] if argv else None).parse_args(argv)
+        try:
+            args = build_parser(argv[0] if argv else None).parse_args(argv)
+        except SystemExit as stop:  # --help (0) or a parse error, already one line (2)
+            sys.stdout.flush()
+            return stop.code if isinstance(stop.code, int) else 2
         check_paths(args)
         status = int(args.func(args) or 0)
         sys.stdout.flush()
