@@ -17,6 +17,8 @@ A ``from package import name`` counts as an edge to ``package.name`` when that i
 from __future__ import annotations
 
 import ast
+import functools
+import os
 import re
 from pathlib import Path
 
@@ -52,6 +54,18 @@ def _resolve(module: str, level: int, here: str, is_package: bool) -> str:
     return ".".join(base + ([module] if module else []))
 
 
+@functools.cache
+def _nodes(source: str) -> tuple[list[ast.Import | ast.ImportFrom], set[str]]:
+    """The import statements of ``source`` (any scope) and its string constants, in one walk."""
+    imports, strings = [], set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            imports.append(node)
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+            strings.add(node.value)
+    return imports, strings
+
+
 def _imports(name: str, source: str, is_package: bool = False) -> set[str]:
     """The package's modules that module ``name`` (source text ``source``) imports.
 
@@ -59,30 +73,26 @@ def _imports(name: str, source: str, is_package: bool = False) -> set[str]:
     in a module that calls ``importlib.import_module``, every string constant that names one of
     the package's modules.
     """
-    tree = ast.parse(source)
-    dynamic = any(isinstance(node, ast.Attribute) and node.attr == "import_module"
-                  for node in ast.walk(tree))
-    found = set()
-    for node in ast.walk(tree):
+    imports, strings = _nodes(source)
+    targets = [s for s in strings if s in MODULES] if "import_module(" in source else []
+    for node in imports:
         if isinstance(node, ast.Import):
-            targets = [alias.name for alias in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            base = _resolve(node.module or "", node.level, name, is_package)
-            targets = [f"{base}.{alias.name}" if f"{base}.{alias.name}" in MODULES else base
-                       for alias in node.names]
-        elif dynamic and isinstance(node, ast.Constant) and node.value in MODULES:
-            targets = [node.value]
+            targets += [alias.name for alias in node.names]
         else:
-            continue
-        for target in targets:
-            # ``import a.b.c`` binds ``a`` but loads ``a.b.c``: the edge goes to the deepest module
-            while target and target not in MODULES:
-                target = target.rpartition(".")[0]
-            if target and target != name:
-                found.add(target)
+            base = _resolve(node.module or "", node.level, name, is_package)
+            targets += [f"{base}.{alias.name}" if f"{base}.{alias.name}" in MODULES else base
+                        for alias in node.names]
+    found = set()
+    for target in targets:
+        # ``import a.b.c`` binds ``a`` but loads ``a.b.c``: the edge goes to the deepest module
+        while target and target not in MODULES:
+            target = target.rpartition(".")[0]
+        if target and target != name:
+            found.add(target)
     return found
 
 
+@functools.cache
 def import_graph() -> nx.DiGraph:
     """The directed graph module -> imported module over :data:`MODULES`.
 
@@ -150,10 +160,16 @@ def test_library_modules_import_neither_experiments_nor_cli():
     assert bad == [], f"library modules importing upwards: {bad}"
 
 
-def _repository_files() -> list[Path]:
-    skip = {".venv", ".git", "build", "toolbox.egg-info", ".ipynb_checkpoints"}
-    return [p for p in ROOT.rglob("*") if p.suffix in (".py", ".md", ".ipynb")
-            and not skip.intersection(p.relative_to(ROOT).parts)]
+@functools.cache
+def _repository_files() -> tuple[Path, ...]:
+    """The repository's ``.py``, ``.md`` and ``.ipynb`` files (no virtual environment, no build)."""
+    skip = {".venv", ".git", "build", "toolbox.egg-info", ".ipynb_checkpoints", "__pycache__",
+            "figures", ".pytest_cache", ".ruff_cache"}
+    found = []
+    for folder, subfolders, files in os.walk(ROOT):
+        subfolders[:] = [d for d in subfolders if d not in skip]
+        found += [Path(folder) / f for f in files if f.endswith((".py", ".md", ".ipynb"))]
+    return tuple(found)
 
 
 def test_no_file_cites_reference_md():
@@ -167,9 +183,8 @@ def test_no_file_cites_reference_md():
 def test_toolbox_fast_is_read_only_by_the_budget():
     """The package names the variable only in :mod:`toolbox.base`; scripts and notebooks ask
     :func:`toolbox.base.budget` (setting the variable, as the tests do, is not reading it)."""
-    named = sorted({name for name, path in MODULES.items()
-                    for node in ast.walk(ast.parse(path.read_text()))
-                    if isinstance(node, ast.Constant) and node.value == "TOOLBOX_FAST"})
+    named = sorted(name for name, path in MODULES.items()
+                   if "TOOLBOX_FAST" in _nodes(path.read_text())[1])
     assert named == ["toolbox.base"]
     read = re.compile(r"""(environ(\.get)?|getenv)\s*[(\[]\s*\\?['"]TOOLBOX_FAST""")
     readers = [str(p.relative_to(ROOT)) for p in _repository_files()
