@@ -58,6 +58,38 @@ def with_overrides(base: P, overrides: dict[str, Any]) -> P:
     return dataclasses.replace(base, **overrides)
 
 
+def check_ranges(p: Any, *, positive: Sequence[str] = (), nonnegative: Sequence[str] = ()) -> None:
+    """Refuse physically impossible parameters of the dataclass ``p``, naming the first one.
+
+    Every number must be finite; the fields in ``positive`` (lengths, masses, inertias, times,
+    bounds) must be ``> 0`` and those in ``nonnegative`` (damping, friction, stiffness, weights)
+    ``>= 0``.
+
+    Examples
+    --------
+    >>> from toolbox.models.cartpole import CartPoleParams
+    >>> CartPoleParams(l=-0.5)
+    Traceback (most recent call last):
+    ...
+    ValueError: parameter l=-0.5 of CartPoleParams is not allowed; allowed: a number > 0
+    """
+    def number(value: Any) -> bool:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+    for f in dataclasses.fields(p):
+        value = getattr(p, f.name)
+        if number(value) and not math.isfinite(value):
+            raise ValueError(f"parameter {f.name}={value!r} of {type(p).__name__} is not "
+                             "allowed; allowed: a finite number")
+    for names, low, ok in ((positive, "> 0", lambda v: v > 0),
+                           (nonnegative, ">= 0", lambda v: v >= 0)):
+        for name in names:
+            value = getattr(p, name)
+            if not (number(value) and ok(value)):
+                raise ValueError(f"parameter {name}={value!r} of {type(p).__name__} is not "
+                                 f"allowed; allowed: a number {low}")
+
+
 def rk4_step(f: Dynamics, x: Any, u: Any, dt: float, params: Any) -> Any:
     """One classical Runge-Kutta step of ``x_dot = f(x, u, params)`` with ``u`` held.
 

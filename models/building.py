@@ -79,6 +79,10 @@ class BuildingParams:
     sensor_floor: int = 1
     force_max: float = 2.0e6
 
+    def __post_init__(self) -> None:
+        _twin.check_ranges(self, positive=("floor_mass", "width", "storey_height", "force_max"),
+                           nonnegative=("k_x", "k_y", "k_theta", "beta"))
+
 
 DEFAULT = BuildingParams()
 

@@ -72,6 +72,10 @@ class CartPoleParams:
     x_fail: float = 2.4
     dt: float = 0.02
 
+    def __post_init__(self) -> None:
+        _twin.check_ranges(self, positive=("m_c", "m", "l", "force_max", "theta_fail", "x_fail",
+                                           "dt"), nonnegative=("g", "mu_c", "mu_p"))
+
 
 DEFAULT = CartPoleParams()
 

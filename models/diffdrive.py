@@ -80,6 +80,10 @@ class DiffDriveParams:
     sensor_range: float = 0.2
     dt: float = 0.01
 
+    def __post_init__(self) -> None:
+        _twin.check_ranges(self, positive=("m_T", "m_w", "r", "b", "I_w", "I_T", "torque_max",
+                                           "sensor_range", "dt"), nonnegative=("F_v", "F_d"))
+
 
 DEFAULT = DiffDriveParams()
 

@@ -162,6 +162,9 @@ class Nonlinear2Params:
     q2: float = 1.0
     r: float = 1.0
 
+    def __post_init__(self) -> None:
+        _twin.check_ranges(self, positive=("r",), nonnegative=("q1", "q2"))
+
 
 DEFAULT = Nonlinear2Params()
 

@@ -72,6 +72,10 @@ class TriplePendulumParams:
     force_max: float = 100.0
     rail: float = 12.0
 
+    def __post_init__(self) -> None:
+        _twin.check_ranges(self, positive=("m_cart", "m1", "m2", "m3", "l1", "l2", "l3",
+                                           "force_max", "rail"), nonnegative=("g", "damping"))
+
 
 DEFAULT = TriplePendulumParams()
 

@@ -25,6 +25,7 @@ Examples
 from __future__ import annotations
 
 import json
+import math
 from collections import deque
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -32,6 +33,8 @@ from functools import cached_property
 from typing import Any
 
 import numpy as np
+
+from toolbox.base import check_memory
 
 Cell = tuple[int, ...]
 
@@ -114,6 +117,8 @@ class Maze:
             raise ValueError(f"shape={self.shape!r} is not allowed; allowed: 2 or 3 positive "
                              f"integers")
         ndim = len(shape)
+        # the transition tables (int64, float64, bool per state and action) and the distances
+        check_memory("shape", shape, math.prod(shape) * (8 + 2 * ndim * 17))
         start = _as_cell("start", self.start, ndim)
         goal = _as_cell("goal", self.goal, ndim)
         obstacles = frozenset(_as_cell("obstacles", c, ndim) for c in self.obstacles)

@@ -19,6 +19,7 @@ the unclamped actuator; points outside the bound are refused).
 from __future__ import annotations
 
 import copy
+import math
 import os
 from collections.abc import Callable, Sequence
 
@@ -26,7 +27,7 @@ import control
 import mujoco
 import numpy as np
 
-from toolbox.sim.loading import load_model
+from toolbox.sim.loading import check_physical, load_model
 
 _NOT_SMOOTH = {mujoco.mjtSensor.mjSENS_RANGEFINDER, mujoco.mjtSensor.mjSENS_TOUCH}
 _DISABLED = (mujoco.mjtDisableBit.mjDSBL_WARMSTART | mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
@@ -184,11 +185,13 @@ class _Point:
         return np.concatenate([dq, self.data.qvel, self.data.act])
 
 
-def _prepare(plant: str | os.PathLike | mujoco.MjModel, qpos, qvel, ctrl, params) -> _Point:
+def _prepare(plant: str | os.PathLike | mujoco.MjModel, qpos, qvel, ctrl, params,
+             dt: float | None = None) -> _Point:
     if isinstance(plant, mujoco.MjModel):
         if params:
             raise TypeError(f"parameters {sorted(params)} need a plant name, not an MjModel")
         model = plant
+        check_physical(model, _name(plant))
     else:
         model = load_model(plant, **params)
     qpos = _vector("qpos", qpos, model.qpos0)
@@ -196,6 +199,11 @@ def _prepare(plant: str | os.PathLike | mujoco.MjModel, qpos, qvel, ctrl, params
     ctrl = _vector("ctrl", ctrl, np.zeros(model.nu))
     _check_limits(model, qpos, ctrl)
     model = _copy_with_flags(model)
+    if dt is not None:
+        ok = isinstance(dt, (int, float)) and not isinstance(dt, bool) and math.isfinite(dt)
+        if not (ok and dt > 0):
+            raise ValueError(f"dt={dt!r} is not allowed; allowed: a finite number > 0 (s)")
+        model.opt.timestep = float(dt)
     return _Point(model, qpos, qvel, np.zeros(model.na), ctrl)
 
 
@@ -262,6 +270,9 @@ def linearize(plant: str | os.PathLike | mujoco.MjModel, *, qpos: Sequence[float
     >>> round(float(max(sys.poles().real)), 3)
     3.972
     """
+    if "dt" in params:
+        raise ValueError(f"dt={params['dt']!r} does not apply to the continuous linearisation; "
+                         "allowed: linearize_discrete(..., dt=...) (toolbox linearize --discrete)")
     point = _prepare(plant, qpos, qvel, ctrl, params)
     nx = 2 * point.nv + point.na
     full = _central(point.derivative, nx + point.nu, eps)
@@ -272,19 +283,23 @@ def linearize(plant: str | os.PathLike | mujoco.MjModel, *, qpos: Sequence[float
 def linearize_discrete(plant: str | os.PathLike | mujoco.MjModel, *,
                        qpos: Sequence[float] | None = None, qvel: Sequence[float] | None = None,
                        ctrl: Sequence[float] | None = None, outputs: Sequence[str] | None = None,
-                       eps: float = 1e-6, **params: float) -> control.StateSpace:
-    """Discrete-time linearisation of one ``mj_step`` (sampling time ``opt.timestep``).
+                       eps: float = 1e-6, dt: float | None = None,
+                       **params: float) -> control.StateSpace:
+    """Discrete-time linearisation of one ``mj_step`` of ``dt`` seconds.
 
     Uses ``mujoco.mjd_transitionFD`` (centred); for the RK4 integrator, which it refuses, central
-    differences of ``mj_step``. Arguments as in :func:`linearize`.
+    differences of ``mj_step``. ``dt`` is the sampling time (default: the model's
+    ``opt.timestep``); other arguments as in :func:`linearize`.
 
     Examples
     --------
     >>> sys = linearize_discrete("cartpole")
     >>> sys.dt
     0.01
+    >>> linearize_discrete("cartpole", dt=0.05).dt
+    0.05
     """
-    point = _prepare(plant, qpos, qvel, ctrl, params)
+    point = _prepare(plant, qpos, qvel, ctrl, params, dt)
     model, nv, na, nu = point.model, point.nv, point.na, point.nu
     nx = 2 * nv + na
     if model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:

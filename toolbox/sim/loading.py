@@ -13,6 +13,7 @@ from pathlib import Path
 from types import ModuleType
 
 import mujoco
+import numpy as np
 
 from toolbox import mjcf
 
@@ -97,9 +98,54 @@ def compile_spec(spec: mujoco.MjSpec, source: str) -> mujoco.MjModel:
     1
     """
     try:
-        return spec.compile()
+        model = spec.compile()
     except ValueError as exc:
         raise ValueError(f"MJCF model {source!r} does not compile: {_one_line(exc)}") from None
+    check_physical(model, source)
+    return model
+
+
+def check_physical(model: mujoco.MjModel, source: str) -> None:
+    """Refuse a model MuJoCo compiles but physics does not allow, naming the element.
+
+    The time step must be positive; joint damping, stiffness, friction loss and armature, and
+    tendon damping and stiffness, non-negative (MuJoCo itself refuses non-positive masses and
+    inertias of moving bodies).
+
+    Examples
+    --------
+    >>> spec = load_spec("cartpole")
+    >>> spec.joint("theta").damping = [-0.5, 0.0, 0.0]
+    >>> compile_spec(spec, "cartpole")
+    Traceback (most recent call last):
+    ...
+    ValueError: MJCF model 'cartpole': joint 'theta' has damping -0.5; allowed: >= 0
+    """
+    if not model.opt.timestep > 0:
+        raise ValueError(f"MJCF model {source!r}: option timestep={model.opt.timestep:g}; "
+                         "allowed: > 0")
+    dof_joint = [model.joint(int(j)).name or f"joint{j}" for j in model.dof_jntid]
+    tendons = [model.tendon(t).name or f"tendon{t}" for t in range(model.ntendon)]
+    checks = [("joint", dof_joint, "damping", model.dof_damping),
+              ("joint", dof_joint, "frictionloss", model.dof_frictionloss),
+              ("joint", dof_joint, "armature", model.dof_armature),
+              ("joint", [model.joint(j).name or f"joint{j}" for j in range(model.njnt)],
+               "stiffness", model.jnt_stiffness),
+              ("tendon", tendons, "damping", _per_tendon(model.tendon_damping, model.ntendon)),
+              ("tendon", tendons, "stiffness",
+               _per_tendon(model.tendon_stiffness, model.ntendon))]
+    for kind, names, attribute, values in checks:
+        for name, value in zip(names, values):
+            if value < 0:
+                raise ValueError(f"MJCF model {source!r}: {kind} {name!r} has {attribute} "
+                                 f"{value:g}; allowed: >= 0")
+
+
+def _per_tendon(values: np.ndarray, n: int) -> list[float]:
+    """The smallest of each tendon's entries (MuJoCo keeps one or more per tendon)."""
+    flat = np.asarray(values, dtype=float).ravel()
+    width = flat.size // n if n else 0
+    return [float(flat[t * width:(t + 1) * width].min()) for t in range(n)]
 
 
 def load_model(plant: str | os.PathLike, **params: float) -> mujoco.MjModel:
