@@ -72,6 +72,9 @@ def _grid(args) -> np.ndarray | None:
         return None
     if not args.t_final > 0 or args.points < 2:
         raise ValueError("--t-final must be > 0 and --points >= 2")
+    from toolbox.base import check_memory
+
+    check_memory("--points", args.points, 3 * 8 * args.points)  # the grid, two step responses
     return np.linspace(0.0, args.t_final, args.points)
 
 
