@@ -174,3 +174,29 @@ def test_a_save_killed_between_its_writes_leaves_no_mixture(tmp_path, point, nth
     expected = {0: old, 1: new}[meta["seed"]]  # whichever agent.json says, its own weights
     assert _same_weights(agent, expected)
     assert meta["seed"] == 0  # killed before the rename: the old save is still whole
+
+
+def test_a_value_gradient_save_keeps_its_divergence_and_refuses_damage(tmp_path):
+    from toolbox.vgl import io as vgl_io
+    from toolbox.vgl import make_agent as make_vgl
+    from toolbox.vgl import tasks as vgl_tasks
+    from toolbox.vgl.common import train
+
+    agent = make_vgl("vgl", vgl_tasks.make("lq"), runs=4, seed=0, net="linear", lr_critic=1.0,
+                     lr_actor=1.0)
+    train(agent, 3, seed=0)
+    diverged = [i for i in range(4) if agent.diverged_at[i] >= 0]
+    assert 0 < len(diverged) < 4  # with these rates some runs diverge, some do not
+    folder = vgl_io.save(tmp_path / "v", agent, algo="vgl", plant="lq", rho=None, seed=0,
+                         summary={})
+    again, meta = vgl_io.load(folder)
+    assert meta["diverged_runs"] == diverged
+    assert torch.equal(again.diverged_at, agent.diverged_at)
+    assert io.family(folder) == "vgl"
+    with pytest.raises(SaveError, match="names the family 'vgl'; allowed here: hdp"):
+        io.load(folder)  # the HDP loader refuses another family's save by name
+    with pytest.raises(SaveError, match="overwrite"):
+        vgl_io.save(folder, agent, algo="vgl", plant="lq", rho=None, seed=0, summary={})
+    (folder / "weights.pt").write_bytes(b"")
+    with pytest.raises(SaveError, match="weights.pt is 0 bytes"):
+        vgl_io.load(folder)
