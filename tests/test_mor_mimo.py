@@ -120,3 +120,12 @@ def test_mimo_model_is_bounded_by_the_per_channel_fit_and_beats_its_svd_start(mi
     assert lv.mse <= mse * (1 + 1e-9) and mse <= start * (1 + 1e-12)
     red = res.model(3)
     assert abs(step_mse(mimo, red, res.prep.t) - mse) <= 1e-8 * mse
+
+
+def test_mimo_refine_is_never_worse_than_its_start_bt_or_spa(mimo):
+    red, info = reduce_model(mimo, 3, numerator="ls", refine=True, full_output=True)
+    t = info.hierarchy.prep.t
+    others = [reduce_model(mimo, 3, numerator="ls"), reduce_model(mimo, 3, method="bt"),
+              reduce_model(mimo, 3, method="spa")]
+    assert red.nstates == 3
+    assert step_mse(mimo, red, t) <= min(step_mse(mimo, m, t) for m in others) * (1 + 1e-9)

@@ -16,7 +16,6 @@ from math import comb, factorial
 
 import control
 import numpy as np
-from scipy.optimize import least_squares
 
 #: Two poles closer than this (relative) are treated as one repeated pole.
 REPEAT_RTOL = 1e-10
@@ -176,16 +175,27 @@ class FitData:
 
 
 #: Alternating least squares stops when the relative MSE decrease falls below this (or after
-#: ``ALS_MAXITER`` sweeps); a joint Gauss-Newton polish of ``POLISH_NFEV`` evaluations follows.
+#: ``ALS_MAXITER`` sweeps); a joint Levenberg-Marquardt polish of at most ``POLISH_ITERS``
+#: steps follows.
 ALS_RTOL = 1e-6
 ALS_MAXITER = 100
-POLISH_NFEV = 100
+POLISH_ITERS = 30
 
 
 def _lstsq(M: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """Least squares through the equilibrated normal equations (the designs are tall and
+    narrow, so this is far cheaper than an orthogonal factorisation; the MSE of every step
+    is checked by the caller)."""
     scale = np.linalg.norm(M, axis=0)
     scale[scale == 0] = 1.0
-    return np.linalg.lstsq(M / scale, Y, rcond=None)[0] / scale[:, None]
+    Ms = M / scale
+    G = Ms.T @ Ms
+    G[np.diag_indices_from(G)] += 1e-13
+    try:
+        sol = np.linalg.solve(G, Ms.T @ Y)
+    except np.linalg.LinAlgError:
+        sol = np.linalg.lstsq(Ms, Y, rcond=None)[0]
+    return sol / scale[:, None]
 
 
 def _rank_one_start(poles: PoleSet, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -230,7 +240,7 @@ def rank_one_fit(poles: PoleSet, thetas: list[np.ndarray], d: np.ndarray, fit: F
     ``C`` (and ``D`` with ``fit.feedthrough``) are found by alternating least squares on
     the step-response MSE over ``fit.t``: for fixed ``B`` the step response is linear in
     ``C``, for fixed ``C`` in ``B``, so each half-step is an exact least-squares solve and
-    the MSE never increases; a joint Gauss-Newton polish over ``(B, C)`` follows, kept only
+    the MSE never increases; a joint Levenberg-Marquardt polish over ``(B, C)`` follows, kept only
     if it lowers the MSE. Each start in ``thetas`` (per-channel numerators over the common
     denominator, ``(n_params, p, m)``) is replaced by its best rank-one residues
     (:func:`_rank_one_start`); the best end point is returned.
@@ -278,7 +288,7 @@ def rank_one_fit(poles: PoleSet, thetas: list[np.ndarray], d: np.ndarray, fit: F
         return float(np.mean(res * res))
 
     def polish(B: np.ndarray, C: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Gauss-Newton on (B, C) jointly (ALS alone converges slowly near the optimum)."""
+        """Levenberg-Marquardt on (B, C) jointly (ALS alone converges slowly near the optimum)."""
         nb = n * m
 
         def split(x):
@@ -300,10 +310,32 @@ def rank_one_fit(poles: PoleSet, thetas: list[np.ndarray], d: np.ndarray, fit: F
                 J[:, i, :, nb + i * n:nb + (i + 1) * n] = XB.transpose(0, 2, 1)
             return J.reshape(N * p * m, -1)
 
-        sol = least_squares(residual, np.concatenate([B.ravel(), C.ravel()]), jac=jacobian,
-                            method="lm", x_scale="jac", max_nfev=POLISH_NFEV, xtol=1e-15,
-                            ftol=1e-15, gtol=1e-15)
-        return split(sol.x)
+        x = np.concatenate([B.ravel(), C.ravel()])
+        r = residual(x)
+        cost, damping = float(r @ r), 1e-3
+        for _ in range(POLISH_ITERS):
+            J = jacobian(x)
+            G, g = J.T @ J, J.T @ r
+            diag = np.diag(G).copy()
+            diag[diag == 0] = 1.0
+            while damping < 1e10:
+                try:
+                    step = np.linalg.solve(G + damping * np.diag(diag), -g)
+                except np.linalg.LinAlgError:
+                    damping *= 10
+                    continue
+                r_new = residual(x + step)
+                new = float(r_new @ r_new)
+                if np.isfinite(new) and new < cost:
+                    break
+                damping *= 10
+            else:
+                break
+            x, r, done = x + step, r_new, cost - new <= 1e-12 * cost
+            cost, damping = new, max(damping / 10, 1e-12)
+            if done:
+                break
+        return split(x)
 
     best = None
     for theta in thetas:

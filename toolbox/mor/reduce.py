@@ -255,6 +255,21 @@ def _cluster(ss: control.StateSpace, orders: list[int], method: str, numerator: 
             ref = refine_best(res, order, feedthrough=feedthrough)
             model, info.refine_mse = ref.model, (ref.mse_start, ref.mse)
             info.refine_start, info.refine_dc_change = ref.start, ref.dc_change
+            if model.nstates > order:
+                # MIMO: the refinement is scored with a numerator per channel; realised with
+                # exactly `order` states it must still beat the level's model, BT and SPA.
+                start = res.model(order)
+                cands = {"refined": res.exact_order(model, order), "hcpe": start}
+                for name, fn in (("bt", baselines.balanced_truncation),
+                                 ("spa", baselines.singular_perturbation)):
+                    try:
+                        cands.setdefault(name, fn(res.prep.ss, order))
+                    except ValueError:
+                        continue
+                best = min(cands, key=lambda k: _errors(res, cands[k])[0])
+                model = cands[best]
+                info.refine_start = ref.start if best == "refined" else best
+                info.refine_mse = (_errors(res, start)[0], _errors(res, model)[0])
         else:
             model = res.model(order)
         model = res.exact_order(model, order)
