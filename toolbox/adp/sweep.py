@@ -35,6 +35,7 @@ from typing import Any
 
 from toolbox.adp.noise import Noise
 from toolbox.processes import watch_parent
+from toolbox.progress import progress
 
 BACKENDS = ("loky", "threading", "dask")
 
@@ -240,7 +241,8 @@ def _round(cells: Sequence[Cell], pending: list[int], results: dict[int, dict[st
         with context:
             parallel = joblib.Parallel(n_jobs=n_jobs, backend=None if backend == "dask" else backend,
                                        return_as="generator_unordered", **watch)
-            for i, summary in parallel(claimed_jobs(first)):
+            for i, summary in progress(parallel(claimed_jobs(first)), desc="sweep", unit="cell",
+                                       total=len(pending)):
                 results[i] = summary
                 if folder is not None:
                     _write(folder / f"{cells[i].key()}.json", summary)
