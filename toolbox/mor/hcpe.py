@@ -18,16 +18,26 @@ as the similarity (the paper's Fig. 4 baseline); the MSE is then only reported, 
 
 Design for speed: a candidate differs from its base level only in the merged cluster, so the
 basis columns and Taylor coefficients of every cluster centre are computed once and cached;
-a candidate costs one small linear solve. Systems with more than ``max_units`` clustering
-units first pass a pre-clustering stage (scipy's agglomerative Ward linkage on
-log-magnitude and damping features of the poles) that merges near-identical fast poles, and
-then the exhaustive HC-PE search runs on the remaining units; the pre-stage is recorded in the
-result (``prestage``). Below ``max_units`` (the building model has 24) the search is exactly
-the paper's.
+a least-squares candidate costs one small linear solve, a Pade candidate a correction of the
+level's cached logarithms (:class:`_PadeLevel`). Up to ``max_units`` clustering units (the
+building model has 24) the search is exactly the paper's: every admissible merge is scored at
+every level. Above it the search is lazy, with every merge still chosen by its step MSE:
+
+* while more than ``max_units`` clusters remain, a cluster may merge only with its
+  ``NEIGHBOURS`` nearest clusters of its kind in (log-magnitude, log-decay-rate) (if the
+  neighbours allow no merge, every pair is a candidate);
+* a candidate scored at an earlier level keeps its score as an MSE change against that level,
+  and only new pairs and the ``RESCORE`` best stale ones are scored again (lazy greedy).
+
+Only above ``PRESTAGE_UNITS`` units (e.g. a thousand real poles) does a pre-clustering stage
+(scipy's Ward linkage on the same features) first group them to ``PRESTAGE_UNITS``. What ran
+is recorded in the result (``prestage``); ``benchmarks/mor_scale.py`` measures it against the
+exhaustive search.
 """
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import control
@@ -115,8 +125,11 @@ class _Evaluator:
     def moments(self) -> np.ndarray:
         """Scaled time moments of the original (only for the Taylor-equation fallback)."""
         if self._moments is None:
-            mom = self.prep.moments(self.n_mom).reshape(self.n_mom, self.q)
-            self._moments = mom * (self.s0 ** np.arange(1, self.n_mom + 1))[:, None]
+            try:
+                mom = self.prep.moments(self.n_mom).reshape(self.n_mom, self.q)
+                self._moments = mom * (self.s0 ** np.arange(1, self.n_mom + 1))[:, None]
+            except ValueError:  # the moments overflow: no Pade numerator from them
+                self._moments = np.full((self.n_mom, self.q), np.nan)
         return self._moments
 
     def pade_theta(self, units: np.ndarray, taylor) -> np.ndarray:
@@ -127,10 +140,7 @@ class _Evaluator:
             rho = nums.pade_residues(units, *self.modal)
             if rho is not None and np.all(np.isfinite(rho)):
                 return nums.theta_from_residues(units, rho)
-        try:
-            return nums.pade(taylor(), self.moments)
-        except ValueError:  # the moments overflow: no Pade numerator for these poles
-            return np.full((taylor().shape[1], self.q), np.nan)
+        return nums.pade(taylor(), self.moments)
 
     def _columns(self, p: complex) -> tuple[np.ndarray, np.ndarray]:
         if p not in self._cols:
@@ -205,6 +215,7 @@ class _LevelScorer:
         if ev.numerator == "ls":
             self.G = self.Phi.T @ self.Phi
             self.g = self.Phi.T @ y
+        self._pade: _PadeLevel | None = None
 
     def score(self, i: int, j: int, c: complex) -> float:
         ev = self.ev
@@ -213,7 +224,17 @@ class _LevelScorer:
         phi_c, tay_c = ev._columns(c)
         if ev.numerator != "ls":
             units = np.append(np.delete(self.centres, [i, j]), c)
-            theta = ev.pade_theta(units, lambda: np.hstack([self.T[:, keep], tay_c]))
+            theta = None
+            if ev.modal is not None:
+                if self._pade is None:
+                    self._pade = _PadeLevel(self.centres, *ev.modal)
+                rho = self._pade.residues(i, j, c)
+                if rho is not None and not np.all(np.isfinite(rho)):
+                    return np.inf  # the moment-matching residues overflow
+                if rho is not None:
+                    theta = nums.theta_from_residues(units, rho)
+            if theta is None:
+                theta = ev.pade_theta(units, lambda: np.hstack([self.T[:, keep], tay_c]))
             full = np.zeros((self.Phi.shape[1],) + theta.shape[1:])
             full[keep] = theta[:keep.size]
             res = self.y - self.Phi @ full - phi_c @ theta[keep.size:]
@@ -233,10 +254,89 @@ class _LevelScorer:
         return mse if np.isfinite(mse) else np.inf
 
 
-def _near_pairs(centres: np.ndarray, pairs: list[tuple[int, int]], k: int
-                ) -> list[tuple[int, int]]:
-    """The pairs among each cluster's ``k`` nearest clusters of its kind, in
-    ``(log|c|, log(-Re c))`` (order of magnitude and decay rate)."""
+class _PadeLevel:
+    """Moment-matching residues of every merge of one level, from cached logarithms.
+
+    :func:`toolbox.mor.numerators.pade_residues` in log form: the residue at a reduced pole
+    ``p_i`` gathers, over the original poles ``lambda`` that no reduced pole equals,
+    ``R exp(sum_m log(lambda - p_m) - log(lambda - p_i) - sum_{m != i} log(p_i - p_m)
+    + r log(p_i / lambda))``. A merge swaps two clusters' poles for the new centre's, so the
+    sums of the level are kept and corrected by a few columns: ``O(n k)`` per candidate
+    without a logarithm of the ``n x k`` table.
+    """
+
+    def __init__(self, centres: np.ndarray, lam: np.ndarray, R: np.ndarray) -> None:
+        self.units = np.asarray(centres, dtype=complex)
+        self.lam, self.R = np.asarray(lam, dtype=complex), R
+        pair = self.units.imag != 0
+        self.P = np.concatenate([self.units, np.conj(self.units[pair])])
+        # column(s) of P that belong to each unit: itself and, for a pair, its conjugate
+        conj_at = self.units.size + np.cumsum(pair) - 1
+        self.cols = [(k, int(conj_at[k])) if pair[k] else (k,) for k in range(self.units.size)]
+        eq = self.lam[:, None] == self.P[None, :]
+        self.hit_col = np.where(eq.any(axis=1), eq.argmax(axis=1), -1)
+        with np.errstate(divide="ignore"):
+            self.A = np.log(self.lam[:, None] - self.P[None, :])       # (n, r)
+            B = np.log(self.units[:, None] - self.P[None, :])          # (k, r)
+        B[np.arange(self.units.size), np.arange(self.units.size)] = 0.0
+        self.B = B
+        self.rowA = np.where(np.isfinite(self.A), self.A, 0.0).sum(axis=1)
+        self.rowB = B.sum(axis=1)
+        self.logP = np.log(self.units)
+        self.logL = np.log(self.lam)
+
+    def residues(self, i: int, j: int, c: complex) -> np.ndarray | None:
+        """Residues at the candidate's units (the level's without ``i``, ``j``, then ``c``);
+        ``None`` where two poles coincide (the closed form needs distinct poles), and an
+        array of ``inf`` where the residues overflow."""
+        X = list(self.cols[i] + self.cols[j])
+        Y = np.array([c, np.conj(c)]) if c.imag != 0 else np.array([c])
+        rest = np.array([k for k in range(self.units.size) if k not in (i, j)], dtype=int)
+        P_c = np.concatenate([np.delete(self.P, X), Y])
+        r = P_c.size
+        hit_c = self.hit_col.copy()
+        hit_c[np.isin(hit_c, X)] = -1                 # hits on removed poles become free
+        free = hit_c < 0
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+            L = self.lam[free]
+            logsum = self.rowA[free] - self.A[np.ix_(free, X)].sum(axis=1) \
+                + np.log(L[:, None] - Y[None, :]).sum(axis=1)
+            # rows freed by the merge had a -inf (their own pole) left out of rowA: redo them
+            fresh = np.isin(self.hit_col[free], X)
+            if fresh.any():
+                logsum[fresh] = np.log(L[fresh, None] - P_c[None, :]).sum(axis=1)
+            logDp = np.empty(rest.size + 1, dtype=complex)
+            logDp[:rest.size] = self.rowB[rest] - self.B[np.ix_(rest, X)].sum(axis=1) \
+                + np.log(self.units[rest, None] - Y[None, :]).sum(axis=1)
+            dc = c - P_c[:-Y.size]
+            if c.imag != 0:
+                dc = np.append(dc, c - np.conj(c))
+            if np.any(dc == 0) or not np.all(np.isfinite(logDp[:rest.size])):
+                return None
+            logDp[-1] = np.log(dc).sum()
+            own = np.empty((L.size, rest.size + 1), dtype=complex)
+            own[:, :rest.size] = self.A[np.ix_(free, rest)]
+            own[:, -1] = np.log(L - c)
+            logp = np.append(self.logP[rest], np.log(c))
+            expo = logsum[:, None] - own - logDp[None, :] \
+                + r * (logp[None, :] - self.logL[free, None])
+            terms = np.exp(expo)
+        if not np.all(np.isfinite(terms)):
+            return np.full((rest.size + 1,) + self.R.shape[1:], np.inf, dtype=complex)
+        rho = terms.T @ self.R[free]
+        # original poles equal to a kept reduced pole carry their own residue
+        k_of = np.full(self.P.size, -1)
+        k_of[rest] = np.arange(rest.size)
+        hits = np.flatnonzero(~free)
+        at = k_of[hit_c[hits]]
+        ok = at >= 0
+        np.add.at(rho, at[ok], self.R[hits[ok]])
+        return rho
+
+
+def _near_pairs(centres: np.ndarray, k: int) -> list[tuple[int, int]]:
+    """Pairs ``(i, j)``, ``i < j``, where ``j`` is among the ``k`` nearest clusters of ``i``'s
+    kind or the other way round, in ``(log|c|, log(-Re c))`` (magnitude and decay rate)."""
     feats = np.column_stack([np.log(np.abs(centres)), np.log(-centres.real)])
     allowed: set[tuple[int, int]] = set()
     for kind in (True, False):
@@ -245,8 +345,8 @@ def _near_pairs(centres: np.ndarray, pairs: list[tuple[int, int]], k: int
             continue
         _, nb = cKDTree(feats[idx]).query(feats[idx], k=min(k + 1, idx.size))
         for a, row in zip(idx, nb):
-            allowed.update((min(a, b), max(a, b)) for b in idx[row[1:]] if b != a)
-    return [ij for ij in pairs if ij in allowed]
+            allowed.update((int(min(a, b)), int(max(a, b))) for b in idx[row[1:]] if b != a)
+    return sorted(allowed)
 
 
 @dataclass
@@ -530,7 +630,8 @@ def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "idm
     min_order : int
         Stop merging below this order.
     max_units : int
-        Above this many clustering units a pre-clustering stage runs first.
+        Up to this many clustering units the search is exhaustive; above it, lazy and
+        restricted to near neighbours until ``max_units`` clusters remain (module docstring).
 
     Returns
     -------
@@ -596,9 +697,16 @@ def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "idm
                       postfix=lambda: f"{sum(v.candidates for v in levels)} candidate merges",
                       enabled=progress_bar):
         order = order_of(clusters)
-        pairs = [(i, j) for i in range(len(clusters)) for j in range(i + 1, len(clusters))
+        here = np.array([x.centre for x in clusters])
+        near = len(clusters) > max_units and method == "hcpe"
+        pairs = [(i, j) for i, j in (_near_pairs(here, NEIGHBOURS) if near else
+                                     itertools.combinations(range(len(clusters)), 2))
                  if clusters[i].width == clusters[j].width
                  and order - clusters[i].width >= min_order]
+        if near and not pairs:  # the neighbours allow no merge: every pair is a candidate
+            pairs = [(i, j) for i, j in itertools.combinations(range(len(clusters)), 2)
+                     if clusters[i].width == clusters[j].width
+                     and order - clusters[i].width >= min_order]
         if not pairs:
             # Same-kind merges are exhausted (one real cluster beside complex ones). To go
             # lower, a complex cluster may become one real pole at -|centre| (demotion), or
@@ -629,12 +737,9 @@ def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "idm
                                 np.array([x.centre for x in clusters]), mse, theta, d,
                                 merged_ids, len(scored)))
             continue
-        here = np.array([x.centre for x in clusters])
         if method == "euclid":
             choice = [min(pairs, key=lambda ij: abs(clusters[ij[0]].centre -
                                                     clusters[ij[1]].centre))]
-        elif len(clusters) > max_units:
-            choice = _near_pairs(here, pairs, NEIGHBOURS) or pairs
         else:
             choice = pairs
         scorer = ev.level([x.centre for x in clusters]) if len(choice) > 1 else None

@@ -76,6 +76,8 @@ def pade(taylor_scaled: np.ndarray, moments_scaled: np.ndarray) -> np.ndarray:
     2.0
     """
     r = taylor_scaled.shape[1]
+    if not (np.all(np.isfinite(moments_scaled[:r])) and np.all(np.isfinite(taylor_scaled[:r]))):
+        return np.full((r,) + moments_scaled.shape[1:], np.nan)  # no finite moment equations
     T = taylor_scaled[:r]
     scale = np.linalg.norm(T, axis=0)
     scale[scale == 0] = 1.0
@@ -114,9 +116,10 @@ def pade_residues(units: np.ndarray, lam: np.ndarray, R: np.ndarray) -> np.ndarr
     s0 = np.exp(np.mean(np.log(np.abs(P))))  # factors scaled by s0: the ratios are unchanged
     dP = (P[:k, None] - P[None, :]) / s0
     dP[np.arange(k), np.arange(k)] = 1.0
-    Dp = dP.prod(axis=1)                                      # prod_{k!=i} (p_i - p_k)
-    if np.any(Dp == 0) or not np.all(np.isfinite(Dp)):
+    if np.any(dP == 0):
         return None
+    with np.errstate(over="ignore", under="ignore"):
+        Dp = dP.prod(axis=1)                                  # prod_{k!=i} (p_i - p_k)
     eq = lam[:, None] == P[None, :]
     hit = eq.any(axis=1)
     rho = np.zeros((k,) + R.shape[1:], dtype=complex)
@@ -128,10 +131,11 @@ def pade_residues(units: np.ndarray, lam: np.ndarray, R: np.ndarray) -> np.ndarr
     if free.any():
         L = lam[free]
         dL = (L[:, None] - P[None, :]) / s0                    # (n_f, r)
-        with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+        with np.errstate(over="ignore", invalid="ignore", under="ignore", divide="ignore"):
             num = dL.prod(axis=1)[:, None] / dL[:, :k]          # prod_{k!=i} (lambda - p_k)
             terms = num / Dp[None, :] * (P[None, :k] / L[:, None]) ** r
-        if not np.all(np.isfinite(terms)):  # wide pole spreads: the same terms in logs
+        if not (np.all(np.isfinite(terms)) and np.all(np.isfinite(Dp)) and np.all(Dp != 0)):
+            # wide pole spreads: the same terms in logs
             with np.errstate(divide="ignore", over="ignore", under="ignore"):
                 logs = np.log(dL)
                 expo = logs.sum(axis=1)[:, None] - logs[:, :k] \
