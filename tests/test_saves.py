@@ -168,8 +168,13 @@ def test_a_save_killed_between_its_writes_leaves_no_mixture(tmp_path, point, nth
     assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGKILL
     try:
         agent, _, meta = io.load(folder)
-    except (SaveError, FileNotFoundError):
+    except FileNotFoundError as exc:
         assert point == "os.replace" and nth == 2  # the only window without a save in place
+        assert "an interrupted overwrite left the previous save in" in str(exc)
+        aside = next(tmp_path.glob(".a.old-*/a"))
+        aside.rename(folder)  # as the message says: move it back
+        agent, _, meta = io.load(folder)
+        assert meta["seed"] == 0 and _same_weights(agent, old)
         return
     expected = {0: old, 1: new}[meta["seed"]]  # whichever agent.json says, its own weights
     assert _same_weights(agent, expected)

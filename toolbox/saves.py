@@ -185,8 +185,11 @@ def verify(folder: str | os.PathLike) -> dict[str, Any]:
     folder = Path(folder)
     if not (folder / MANIFEST).is_file():
         if not folder.is_dir() or not any(folder.iterdir()):
-            raise FileNotFoundError(f"{folder} holds no saved agent; write one with toolbox "
-                                    "train --save")
+            aside = sorted(folder.absolute().parent.glob(f".{folder.name}.old-*/{folder.name}"))
+            hint = (f"; an interrupted overwrite left the previous save in {aside[0]}: move it "
+                    "back" if aside else "")
+            raise FileNotFoundError(f"{folder} holds no saved agent{hint}; write one with "
+                                    "toolbox train --save")
         raise SaveError(f"{folder} has no {MANIFEST}: written by an older toolbox, or the save "
                         "was interrupted; save the agent again")
     manifest = read_json(folder / MANIFEST, what="a save's manifest")
