@@ -209,7 +209,7 @@ def test_every_option_of_every_subcommand_has_help_and_its_default():
 def test_help_shows_defaults_the_parser_uses():
     commands = _subcommands()
     seconds = next(a for a in commands["simulate"]._actions if "--seconds" in a.option_strings)
-    assert "default" in seconds.help  # VIDEO: "(default 10; arena 60, ending at the goal)"
+    assert "default" in seconds.help
     reduce_help = " ".join(commands["reduce"].format_help().split())
     for flag in ("--order", "--method", "--numerator"):
         assert flag in reduce_help

@@ -34,8 +34,8 @@ from toolbox.sim import video
 OPTION_FLAGS = {"lam": "--lambda", "gamma": "--gamma", "lr_critic": "--lr-critic",
                 "lr_actor": "--lr-actor", "runs": "--runs", "noise": "--noise",
                 "success_steps": "--success-steps", "max_trials": "--max-trials",
-                "episodes": "--episodes", "layout": "--layout", "planning_steps": "--planning-steps",
-                "net": "--net", "no_theta": "--no-theta", "rho": "--rho",
+                "episodes": "--episodes", "layout": "--layout",
+                "planning_steps": "--planning-steps", "net": "--net", "no_theta": "--no-theta", "rho": "--rho",
                 "iterations": "--iterations", "save": "--save", "overwrite": "--overwrite",
                 "engine": "--engine"}
 

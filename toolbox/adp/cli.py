@@ -173,7 +173,8 @@ def train_command(args: argparse.Namespace) -> int:
         failure = attempt_write(lambda: io.save(
             args.save, agent, algo=args.algo, plant=args.plant, plant_options={}, seed=args.seed,
             noise=noise, summary={**summary, "success_steps": args.success_steps},
-            overwrite=args.overwrite), f"--save {args.save}")
+            overwrite=_overwrite(args)),
+            f"--save {args.save}")
     if args.json:
         emit_json(report | {"saved": None if failure or not args.save else args.save})
     else:
@@ -196,7 +197,8 @@ def _interrupted(args: argparse.Namespace, agent: Any, noise: Noise, done: dict[
     if args.save:
         failure = attempt_write(lambda: io.save(
             args.save, agent, algo=args.algo, plant=args.plant, plant_options={}, seed=args.seed,
-            noise=noise, summary=summary, overwrite=args.overwrite), f"--save {args.save}")
+            noise=noise, summary=summary, overwrite=_overwrite(args)),
+            f"--save {args.save}")
     kept = ("the partial agent was not saved (no --save)" if not args.save
             else f"the partial agent is saved in {args.save}, marked interrupted" if not failure
             else f"the partial agent was not saved: {failure}")
@@ -347,3 +349,8 @@ def _sweep(args: argparse.Namespace) -> int:
         print(f"{unfinished} runs were still learning when --max-steps {args.max_steps} ran out "
               "(counted as failures); raise --max-steps to let them finish")
     return 0
+
+
+def _overwrite(args: argparse.Namespace) -> bool:
+    """``--overwrite`` (absent from namespaces built by hand, e.g. in examples)."""
+    return bool(getattr(args, "overwrite", False))

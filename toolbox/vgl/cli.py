@@ -150,7 +150,8 @@ def train_command(args: argparse.Namespace) -> int:
     failure = None
     if args.save:
         failure = attempt_write(lambda: io.save(args.save, agent, algo=args.algo, plant=s["plant"],
-                                                rho=s["rho"], seed=args.seed, summary=summary),
+                                                rho=s["rho"], seed=args.seed, summary=summary,
+                                                overwrite=_overwrite(args)),
                                 f"--save {args.save}")
     if args.json:
         emit_json(report | {"saved": None if failure or not args.save else args.save})
@@ -172,7 +173,8 @@ def _interrupted(args: argparse.Namespace, s: dict[str, Any], agent: Any) -> int
     failure = None
     if args.save:
         failure = attempt_write(lambda: io.save(args.save, agent, algo=args.algo, plant=s["plant"],
-                                                rho=s["rho"], seed=args.seed, summary=summary),
+                                                rho=s["rho"], seed=args.seed, summary=summary,
+                                                overwrite=_overwrite(args)),
                                 f"--save {args.save}")
     kept = ("the partial agent was not saved (no --save)" if not args.save
             else f"the partial agent is saved in {args.save}, marked interrupted" if not failure
@@ -222,3 +224,8 @@ def evaluate_command(args: argparse.Namespace) -> int:
     print(f"{meta['algo']} ({agent.config.net}) on {meta['plant']}: MSE {_fmt(out['mse'])} over "
           f"{steps} steps, {out['runs']} runs ({diverged} diverged in training)")
     return 0
+
+
+def _overwrite(args: argparse.Namespace) -> bool:
+    """``--overwrite`` (absent from namespaces built by hand, e.g. in examples)."""
+    return bool(getattr(args, "overwrite", False))
