@@ -22,7 +22,7 @@ from typing import Any
 
 __all__ = ["Budget", "Interrupted", "NotWritten", "attempt_write", "available_memory", "budget",
            "check_memory", "check_output_file", "check_output_folder", "count", "emit_json",
-           "refuse_options", "to_builtin"]  # and DTYPE, looked up on first use (module ``__getattr__``)
+           "refuse_options", "to_builtin"]  # and DTYPE, looked up on first use (``__getattr__``)
 
 
 def to_builtin(value: Any) -> Any:
