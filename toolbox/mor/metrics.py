@@ -33,6 +33,7 @@ import control
 import numpy as np
 import slycot
 
+from toolbox.mor.baselines import _split
 from toolbox.mor.system import as_statespace, is_discrete
 
 __all__ = [
@@ -43,6 +44,7 @@ __all__ = [
     "hankel_singular_values",
     "hinf_error",
     "is_stable",
+    "stable_part",
 ]
 
 System = control.StateSpace | control.TransferFunction
@@ -330,3 +332,34 @@ def bt_error_bound(sys: System, order: int) -> float:
     """
     order = _check_order(order)
     return float(2.0 * np.sum(hankel_singular_values(sys)[order:]))
+
+
+def stable_part(sys: System) -> control.StateSpace:
+    """The stable part ``G_s`` of the additive decomposition ``G = G_s + G_u``.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or control.TransferFunction
+        Continuous or discrete time.
+
+    Returns
+    -------
+    control.StateSpace
+        ``G_s`` with the feedthrough of `sys`, the same time base and labels: the modes
+        strictly inside the stability region, split from the rest (unstable, and on or within
+        a relative ``sqrt(eps)`` of the boundary) by an ordered real Schur form and a
+        Sylvester equation, as balanced truncation of unstable plants does
+        (:mod:`toolbox.mor.baselines`). Errors of the stable parts compare plants whose
+        unstable parts make the H2 or H-infinity error infinite.
+
+    Examples
+    --------
+    >>> import control
+    >>> g = control.tf([1], [1, -1]) + control.tf([2], [1, 3])
+    >>> gs = stable_part(g)
+    >>> gs.nstates, round(float(control.dcgain(gs)), 12)
+    (1, 0.666666666667)
+    """
+    sys = as_statespace(sys)
+    (a, b, c, d), _ = _split(sys)
+    return control.ss(a, b, c, d, sys.dt, inputs=sys.input_labels, outputs=sys.output_labels)
