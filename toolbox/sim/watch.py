@@ -125,7 +125,7 @@ def lqr(plant: str, *, seconds: float = 10.0, seed: int = 0,
     report = {"x0": x0, "theta0_deg": None if plant == "building" else math.degrees(x0[1]),
               "final_state_norm": float(np.linalg.norm(run.states[-1])),
               "max_abs_input": float(np.abs(run.inputs).max()), "cost": run.cost,
-              "riccati_value": run.predicted, "cost_ratio": run.cost / run.predicted,
+              "riccati_value": run.predicted, "cost_ratio": run.cost / run.predicted if run.predicted > 0 else None,
               "saturated_steps": run.saturated}
     return Watch(model, run.states[:, :model.nq], float(model.opt.timestep), report)
 
