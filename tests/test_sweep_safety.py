@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import json
 import multiprocessing
-import os
 import signal
+import socket
 import subprocess
 import sys
 import textwrap
@@ -88,7 +88,7 @@ def test_a_stale_claim_is_taken_over_and_a_live_one_waited_for(tmp_path):
     try:
         for cell, pid in zip(cells, (dead.pid, live.pid)):
             (tmp_path / f"{cell.key()}.claim").write_text(
-                json.dumps({"pid": pid, "host": os.uname().nodename, "time": time.time()}))
+                json.dumps({"pid": pid, "host": socket.gethostname(), "time": time.time()}))
         box = {}
         thread = threading.Thread(target=lambda: box.update(
             out=sweep(cells, out=tmp_path, n_jobs=1, backend="threading")))
@@ -139,14 +139,14 @@ _ORPHAN = textwrap.dedent("""
 
 def test_loky_workers_end_when_the_sweep_is_killed():
     parent = subprocess.Popen([sys.executable, "-c", _ORPHAN])
+    children: list[psutil.Process] = []
     workers: list[psutil.Process] = []
     try:
         deadline = time.time() + 90
         while len(workers) < 2 and time.time() < deadline:
             time.sleep(0.5)
-            workers = [c for c in psutil.Process(parent.pid).children(recursive=True)
-                       if "loky" in " ".join(c.cmdline()) and "resource_tracker"
-                       not in " ".join(c.cmdline())]
+            children = psutil.Process(parent.pid).children(recursive=True)
+            workers = [c for c in children if "popen_loky" in " ".join(c.cmdline())]
         assert len(workers) == 2
         parent.send_signal(signal.SIGKILL)
         parent.wait()
@@ -157,7 +157,7 @@ def test_loky_workers_end_when_the_sweep_is_killed():
     finally:
         if parent.poll() is None:
             parent.kill()
-        for p in workers:
+        for p in children:  # the workers and loky's resource tracker, if any outlived it
             if p.is_running():
                 p.kill()
 
