@@ -83,13 +83,15 @@ def _reduce(args) -> int:
     ss = as_statespace(sys, "MODEL")
     ss.name = str(sys.name).split("$")[0]
     method = ALIASES.get(args.method, args.method)
+    _refuse_unused(args, method)
     options: dict = {}
     if method in ("hcpe", "euclid"):
-        options = {"center": args.center, "seed": args.seed, "ga_init": args.ga_init,
-                   "refine": args.refine, "feedthrough": args.feedthrough,
-                   "max_units": args.max_units}
+        options = {"center": args.center or "idm", "seed": args.seed,
+                   "ga_init": args.ga_init or "semi-random", "refine": args.refine,
+                   "feedthrough": args.feedthrough, "max_units": args.max_units or 40}
         if args.numerator == "ga":
-            options.update(popsize=args.popsize, maxiter=args.maxiter)
+            options.update(popsize=args.popsize or 20,
+                           maxiter=400 if args.maxiter is None else args.maxiter)
         if args.stabilize:
             options["stabilize"] = "lqr"
         if args.t_final is not None:
@@ -140,6 +142,22 @@ def _reduce(args) -> int:
     return 0
 
 
+def _refuse_unused(args, method: str) -> None:
+    """Options that would have no effect with this method or numerator are refused."""
+    clustering = method in ("hcpe", "euclid")
+    for flag, value, applies in (
+            ("--center", args.center, clustering), ("--max-units", args.max_units, clustering),
+            ("--stabilize", args.stabilize or None, clustering),
+            ("--popsize", args.popsize, clustering and args.numerator == "ga"),
+            ("--maxiter", args.maxiter, clustering and args.numerator == "ga"),
+            ("--ga-init", args.ga_init, clustering and args.numerator == "ga")):
+        if value is not None and not applies:
+            raise ValueError(f"{flag} applies to --method hcpe/euclid"
+                             + (" with --numerator ga" if flag in ("--popsize", "--maxiter",
+                                                                   "--ga-init") else "")
+                             + f", not to --method {method} --numerator {args.numerator}")
+
+
 def _plot(path: str, sys, sysr, grid) -> None:
     from toolbox.mor.plots import step_comparison
 
@@ -151,7 +169,7 @@ def _compare(args) -> int:
     sys = load_model(args.model)
     orders = parse_orders(args.orders)
     methods = args.methods.split(",") if args.methods else list(ROWS)
-    rows = compare(sys, orders, methods=methods, t=_grid(args), center=args.center,
+    rows = compare(sys, orders, methods=methods, t=_grid(args), center=args.center or "idm",
                    seed=args.seed)
     if args.json:
         from toolbox.base import emit_json
@@ -167,8 +185,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", metavar="MODEL",
                    help="building, g8, g10, or a .npz (A, B, C, optional D and invertible "
                         "descriptor E) / .json (num, den) file")
-    p.add_argument("--center", choices=CENTRES, default="idm",
-                   help="cluster-centre rule (default: %(default)s)")
+    p.add_argument("--center", choices=CENTRES, default=None,
+                   help="cluster-centre rule of the clustering methods (default: idm)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the GA and of IRKA (default: %(default)s)")
     p.add_argument("--t-final", type=float, default=None,
@@ -191,15 +209,15 @@ def register(sub) -> None:
                         "control.balred (default: %(default)s)")
     p.add_argument("--numerator", choices=NUMERATORS, default="pade",
                    help="numerator of the clustering methods (default: %(default)s)")
-    p.add_argument("--ga-init", choices=GA_INITS, default="semi-random",
-                   help="GA initial population (default: %(default)s)")
-    p.add_argument("--popsize", type=int, default=20,
-                   help="GA population per parameter (default: %(default)s)")
-    p.add_argument("--maxiter", type=int, default=400,
-                   help="GA generations (default: %(default)s)")
-    p.add_argument("--max-units", type=int, default=40,
+    p.add_argument("--ga-init", choices=GA_INITS, default=None,
+                   help="GA initial population (with --numerator ga; default: semi-random)")
+    p.add_argument("--popsize", type=int, default=None,
+                   help="GA population per parameter (with --numerator ga; default: 20)")
+    p.add_argument("--maxiter", type=int, default=None,
+                   help="GA generations (with --numerator ga; default: 400)")
+    p.add_argument("--max-units", type=int, default=None,
                    help="above this many clustering units a pre-clustering stage runs "
-                        "(default: %(default)s)")
+                        "(clustering methods; default: 40)")
     p.add_argument("--refine", action="store_true",
                    help="refine poles (with --numerator ls; default: off)")
     p.add_argument("--feedthrough", action="store_true",
