@@ -38,6 +38,8 @@ def test_a_list_of_orders_returns_a_list_equal_to_single_calls(g8):
         for model, order in zip(many, (2, 3)):
             one = reduce_model(control.ss(g8), order, method=method)
             np.testing.assert_allclose(model.A, one.A, rtol=1e-12, atol=1e-12)
+    assert [m.nstates for m in reduce_model(control.ss(g8), np.array([3, 2]), method="spa")
+            ] == [3, 2]
     pairs = reduce_model(g8, (2,), numerator="ls", full_output=True)
     assert len(pairs) == 1 and pairs[0][1].order == 2
     with pytest.raises(ValueError, match="order: an empty list"):

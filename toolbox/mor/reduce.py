@@ -101,7 +101,7 @@ def reduce_model(sys: control.TransferFunction | control.StateSpace,
         Continuous-time model, SISO or MIMO. ``bt``, ``spa`` and ``hankel`` also reduce
         discrete-time models, in discrete time (or convert first with
         :func:`toolbox.mor.system.d2c`).
-    order : int or sequence of int
+    order : int or sequence of int (list, tuple or 1-D array)
         Number of states of the reduced model, ``1 <= order < n``, for every method and for
         MIMO models too (unstable and imaginary-axis poles kept exactly count in it). A list
         or tuple of orders returns a list of models, as ``control.balred`` does; the
@@ -171,7 +171,10 @@ def reduce_model(sys: control.TransferFunction | control.StateSpace,
                          f"{CLUSTERING} only, not to method={method!r}")
     _check_counts(options, method)
     ss = as_statespace(sys)
-    several = isinstance(order, (list, tuple))
+    several = isinstance(order, (list, tuple, np.ndarray))
+    if several:
+        order = [o.item() if isinstance(o, np.generic) else o for o in np.ravel(order)
+                 ] if isinstance(order, np.ndarray) else list(order)
     if several and not order:
         raise ValueError("order: an empty list; give an int or a non-empty list of ints")
     orders = [check_order(o, ss.nstates) for o in (order if several else [order])]
@@ -182,8 +185,8 @@ def reduce_model(sys: control.TransferFunction | control.StateSpace,
                              "(use 'bt', 'spa' or 'hankel' for discrete models)")
         fn = {"bt": baselines.balanced_truncation, "spa": baselines.singular_perturbation,
               "hankel": baselines.hankel_norm, "irka": baselines.irka}[method]
-        kept = np.linalg.eigvals(ss.A) if ss.nstates else np.zeros(0)
-        kept = kept[(kept.real >= 0)] if not is_discrete(ss) else kept[np.abs(kept) >= 1]
+        kept = np.linalg.eigvals(ss.A)
+        kept = kept[kept_mask(kept)] if not is_discrete(ss) else kept[np.abs(kept) >= 1]
         out = []
         for r in orders:
             red = fn(ss, r, **options)
