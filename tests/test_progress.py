@@ -46,3 +46,19 @@ def test_quick_work_prints_nothing_even_where_a_person_reads():
     with contextlib.redirect_stderr(err):
         assert sum(progress(range(3), desc="quick", enabled=True)) == 3
     assert err.getvalue() == ""
+
+
+def test_a_bar_inside_another_is_not_drawn_off_a_terminal(monkeypatch):
+    import toolbox.progress
+
+    monkeypatch.setattr(toolbox.progress, "interactive", lambda: True)  # as in Jupyter: no tty
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert hasattr(progress(range(1), desc="alone", delay=0), "send")  # drawn alone
+        outer = progress(range(2), desc="compare", unit="reduction", enabled=True, delay=0)
+        for _ in outer:
+            inner = progress(range(3), desc="hcpe", unit="order", delay=0)
+            assert not hasattr(inner, "send")  # a plain iterator: no bar of its own
+            list(inner)
+    assert "hcpe" not in err.getvalue()
+    assert err.getvalue().splitlines()[-1].startswith("compare: 2/2 reductions")

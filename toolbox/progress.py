@@ -2,7 +2,8 @@
 
 A bar is drawn when stderr is a terminal or a Jupyter kernel's stream (as plain text: no
 ipywidgets needed, so no ``TqdmWarning``), and nothing at all otherwise (pipes, CI, files). Work
-that ends within ``delay`` seconds (default 1) shows neither bar nor summary.
+that ends within ``delay`` seconds (default 1) shows neither bar nor summary; in Jupyter a bar
+inside another (the merges of each reduction in a comparison) is not drawn.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from tqdm.std import tqdm
 T = TypeVar("T")
 
 _REFRESH_S = 0.2
+_open_bars = [0]  # bars drawn now: Jupyter cannot move the cursor up, so it shows the outer one only
 
 
 def interactive(stream=None) -> bool:
@@ -72,7 +74,7 @@ def progress(iterable: Iterable[T], *, desc: str = "", total: int | None = None,
     'demo: 4/4 runs'
     """
     if enabled is None:
-        enabled = interactive()
+        enabled = interactive() and not (_open_bars[0] and not sys.stderr.isatty())
     if not enabled:
         return iter(iterable)
     if total is None and hasattr(iterable, "__len__"):
@@ -88,6 +90,7 @@ def _bar(iterable: Iterable[T], desc: str, total: int | None, unit: str,
                mininterval=_REFRESH_S, dynamic_ncols=True, delay=delay)
     start = last = time.perf_counter()
     items = 0
+    _open_bars[0] += 1
     try:
         for item in iterable:
             items += 1
@@ -99,6 +102,7 @@ def _bar(iterable: Iterable[T], desc: str, total: int | None, unit: str,
                     bar.set_postfix_str(postfix(), refresh=False)
                 bar.update((count() if count is not None else items) - bar.n)
     finally:
+        _open_bars[0] -= 1
         bar.close()
         done = count() if count is not None else items
         elapsed = time.perf_counter() - start
