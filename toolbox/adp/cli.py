@@ -321,14 +321,16 @@ def _sweep(args: argparse.Namespace) -> int:
     cells = sweep_cells(args)
     start = time.perf_counter()
     with contextlib.ExitStack() as stack:
-        if args.backend == "dask":
+        if args.backend == "dask" and args.scheduler is None:
             from dask.distributed import Client, LocalCluster
 
-            address = args.scheduler or stack.enter_context(
+            cluster = stack.enter_context(
                 LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None))
-            stack.enter_context(Client(address))  # joblib's dask backend uses this client
+            stack.enter_context(Client(cluster))  # joblib's dask backend uses this client
         try:
-            results = sweep(cells, out=args.out, n_jobs=args.jobs, backend=args.backend)
+            # sweep connects to --scheduler itself, with a timeout (ConnectionError naming it)
+            results = sweep(cells, out=args.out, n_jobs=args.jobs, backend=args.backend,
+                            scheduler=args.scheduler)
         except KeyboardInterrupt:
             kept = (f"the finished cells are in --out {args.out}; the same command resumes from "
                     "them" if args.out else "without --out the finished cells were not kept")
