@@ -296,26 +296,27 @@ def rank_one_fit(poles: PoleSet, thetas: list[np.ndarray], d: np.ndarray, fit: F
 
         def residual(x):
             Bx, Cx = split(x)
-            return (np.einsum("ia,kab,bj->kij", Cx, X, Bx, optimize=True)
-                    - (fit.y - D[None])).ravel()
+            return np.einsum("ia,kab,bj->kij", Cx, X, Bx, optimize=True) - (fit.y - D[None])
 
-        def jacobian(x):
+        def normal_equations(x, r):
+            """``J'J`` and ``J'r`` from their blocks, without forming ``J``: the B-B block
+            is ``G_B (x) I_m``, the C-C block ``I_p (x) G_C``."""
             Bx, Cx = split(x)
             CX = np.einsum("ia,kab->kib", Cx, X)                   # d y_kij / d B_bj
             XB = np.einsum("kab,bj->kaj", X, Bx)                   # d y_kij / d C_ia
-            J = np.zeros((N, p, m, nb + p * n))
-            for j in range(m):
-                J[:, :, j, j:nb:m] = CX
-            for i in range(p):
-                J[:, i, :, nb + i * n:nb + (i + 1) * n] = XB.transpose(0, 2, 1)
-            return J.reshape(N * p * m, -1)
+            GB = np.einsum("kib,kic->bc", CX, CX)
+            GC = np.einsum("kaj,kcj->ac", XB, XB)
+            GBC = np.einsum("kib,kaj->bjia", CX, XB).reshape(nb, p * n)
+            G = np.block([[np.kron(GB, np.eye(m)), GBC], [GBC.T, np.kron(np.eye(p), GC)]])
+            g = np.concatenate([np.einsum("kib,kij->bj", CX, r).ravel(),
+                                np.einsum("kaj,kij->ia", XB, r).ravel()])
+            return G, g
 
         x = np.concatenate([B.ravel(), C.ravel()])
         r = residual(x)
-        cost, damping = float(r @ r), 1e-3
+        cost, damping = float(np.sum(r * r)), 1e-3
         for _ in range(POLISH_ITERS):
-            J = jacobian(x)
-            G, g = J.T @ J, J.T @ r
+            G, g = normal_equations(x, r)
             diag = np.diag(G).copy()
             diag[diag == 0] = 1.0
             while damping < 1e10:
@@ -325,7 +326,7 @@ def rank_one_fit(poles: PoleSet, thetas: list[np.ndarray], d: np.ndarray, fit: F
                     damping *= 10
                     continue
                 r_new = residual(x + step)
-                new = float(r_new @ r_new)
+                new = float(np.sum(r_new * r_new))
                 if np.isfinite(new) and new < cost:
                     break
                 damping *= 10
