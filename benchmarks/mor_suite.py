@@ -48,6 +48,7 @@ from dataclasses import asdict, dataclass, field
 
 import control
 import numpy as np
+import scipy.optimize
 from toolbox.models import mor_suite
 
 import toolbox
@@ -71,6 +72,10 @@ ROWS = (
     ("irka", "irka", "pade", {}),
 )
 BASELINES = ("bt", "spa", "hankel", "irka")
+#: Above this many states the H-infinity norms are sampled (see :func:`_sampled_hinf`).
+LARGE_N = 300
+HINF_SAMPLES = 4000
+MODAL_COND = 1e10
 #: Pade is acceptable within this factor of BT's step MSE (or with a warning).
 PADE_FACTOR = 10.0
 
@@ -166,6 +171,71 @@ class _Reference:
     h2: float
     hinf: float
     hsv: np.ndarray
+    modal: _Modal | None = None
+
+
+@dataclass
+class _Modal:
+    """A large stable model in diagonal form, ``G(s) = D + CV diag(1/(s - lam)) WB``, for a
+    sampled H-infinity norm (SLICOT ``AB13DD`` costs O(n^3) per iteration: about 30 s of CPU
+    for a 1000-state error system)."""
+
+    lam: np.ndarray
+    cv: np.ndarray
+    wb: np.ndarray
+    d: np.ndarray
+
+    @classmethod
+    def of(cls, sys: control.StateSpace) -> _Modal | None:
+        lam, v = np.linalg.eig(np.asarray(sys.A, float))
+        if np.linalg.cond(v) > MODAL_COND:
+            return None
+        return cls(lam, np.asarray(sys.C) @ v, np.linalg.solve(v, np.asarray(sys.B, complex)),
+                   np.asarray(sys.D, float))
+
+    def response(self, w: np.ndarray) -> np.ndarray:
+        """``G(jw)`` for each frequency, shape ``(len(w), p, m)``."""
+        return self.d[None] + np.einsum("pn,kn,nm->kpm", self.cv,
+                                        1.0 / (1j * w[:, None] - self.lam[None, :]), self.wb,
+                                        optimize=True)
+
+
+def _sampled_hinf(full: _Modal, red: control.StateSpace | None) -> float:
+    """``max_w sigma_max(G(jw) - G_r(jw))`` on a log grid refined around its peaks.
+
+    The grid has :data:`HINF_SAMPLES` points over three decades beyond the pole magnitudes of
+    both models, plus every pole's imaginary part (the resonance peaks); the five largest
+    samples are refined by a bounded scalar search between their neighbours. A lower bound
+    of the norm, equal to it to the search's tolerance when the peak is bracketed.
+    """
+    red_modal = None if red is None or red.nstates == 0 else _Modal.of(red)
+    lam = full.lam if red_modal is None else np.concatenate([full.lam, red_modal.lam])
+    mag = np.abs(lam[np.abs(lam) > 0])
+    w = np.unique(np.concatenate([[0.0], np.geomspace(mag.min() / 1e3, mag.max() * 1e3,
+                                                      HINF_SAMPLES), np.abs(lam.imag)]))
+
+    def sigma(ws: np.ndarray) -> np.ndarray:
+        e = full.response(ws)
+        if red is not None:
+            e = e - (red_modal.response(ws) if red_modal is not None else _freqresp(red, ws))
+        return np.linalg.svd(e, compute_uv=False)[:, 0]
+
+    values = sigma(w)
+    best = float(values.max())
+    for k in np.argsort(values)[-5:]:
+        lo, hi = w[max(k - 1, 0)], w[min(k + 1, w.size - 1)]
+        if hi > lo:
+            opt = scipy.optimize.minimize_scalar(lambda x: -sigma(np.array([x]))[0],
+                                                 bounds=(lo, hi), method="bounded",
+                                                 options={"xatol": 1e-10 * hi})
+            best = max(best, -float(opt.fun))
+    return best
+
+
+def _freqresp(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
+    a, b, c, d = (np.asarray(getattr(sys, k), float) for k in "ABCD")
+    eye = np.eye(a.shape[0])
+    return np.stack([c @ np.linalg.solve(1j * x * eye - a, b) + d for x in w])
 
 
 def _reference(sys: control.StateSpace) -> _Reference:
@@ -175,10 +245,12 @@ def _reference(sys: control.StateSpace) -> _Reference:
     n_unstable = int(np.sum(_unstable_mask(poles)))
     part = metrics.stable_part(sys) if n_unstable else sys
     zero = control.ss([], [], [], np.zeros((sys.noutputs, sys.ninputs)))
+    modal = _Modal.of(part) if part.nstates > LARGE_N else None
+    hinf = metrics.hinf_error(part, zero) if modal is None else _sampled_hinf(modal, None)
     return _Reference(sys=sys, t=t, y=y, mean_square=float(np.mean(y ** 2)),
                       n_unstable=n_unstable, stable_part=part,
-                      h2=metrics.h2_error(part, zero), hinf=metrics.hinf_error(part, zero),
-                      hsv=metrics.hankel_singular_values(part))
+                      h2=metrics.h2_error(part, zero), hinf=hinf,
+                      hsv=metrics.hankel_singular_values(part), modal=modal)
 
 
 def _step(sys: control.StateSpace, t: np.ndarray) -> np.ndarray:
@@ -199,7 +271,9 @@ def _measure(cell: Cell, ref: _Reference, red: control.StateSpace) -> None:
     if not metrics.is_stable(part):
         return
     cell.h2 = metrics.h2_error(ref.stable_part, part) / ref.h2
-    cell.hinf = metrics.hinf_error(ref.stable_part, part) / ref.hinf
+    hinf = (metrics.hinf_error(ref.stable_part, part) if ref.modal is None
+            else _sampled_hinf(ref.modal, part))
+    cell.hinf = hinf / ref.hinf
 
 
 def run(fast: bool, seed: int, budget: float, names: list[str] | None = None,

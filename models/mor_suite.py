@@ -13,8 +13,8 @@ Examples
 >>> g = mor_suite.heat_equation(40)
 >>> g.nstates, g.input_labels, g.output_labels
 (40, ['q0'], ['T_mid'])
->>> [e.name for e in mor_suite.suite(fast=True)][:3]
-['building', 'heat1d', 'beam']
+>>> [(e.name, e.orders) for e in mor_suite.suite(fast=True, names=["heat1d", "beam"])]
+[('heat1d', (2, 4, 8)), ('beam', (4, 8, 12))]
 """
 
 from __future__ import annotations
@@ -423,7 +423,7 @@ def _specs(seed: int) -> list[_Spec]:
         ("random_mimo2x2", lambda: random_stable(30, 2, 2, seed=seed + 1),
          lambda: random_stable(10, 2, 2, seed=seed + 1), (2, 4, 8),
          f"seeded random 2x2 (seed {seed + 1})"),
-        ("string3x3", string_3x3, lambda: string_3x3(8), (4, 8, 12),
+        ("string3x3", string_3x3, lambda: string_3x3(9), (4, 8, 12),
          "3-input 3-output clamped string, linear elements"),
         ("pendulum_lqr", pendulum_loop, pendulum_loop, (2, 3, 4),
          "MJCF triple pendulum under LQR"),
@@ -446,7 +446,7 @@ def suite(fast: bool = False, *, seed: int = 0, names: list[str] | None = None
     ----------
     fast : bool
         Smaller sizes (heat 12 nodes, beam 4 elements, chain 8 masses, 10 real poles, random
-        systems of 10 states, string 8 elements), for tests.
+        systems of 10 states, string 9 elements), for tests.
     seed : int
         Seed of the random systems (the 2x2 one uses ``seed + 1``).
     names : list of str, optional
