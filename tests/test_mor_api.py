@@ -69,7 +69,8 @@ def test_names_carry_the_original_and_a_suffix(g8):
 def test_quality_warning_fires_on_a_bad_pade_model_and_names_the_remedy():
     plant = _pade_delay()
     with pytest.warns(ReductionQualityWarning, match="numerator='ls'") as rec:
-        _red, info = reduce_model(plant, 3, full_output=True)
+        # IDM centres: the Pade model is worse than zero (the default centre is not, here)
+        _red, info = reduce_model(plant, 3, center="idm", full_output=True)
     assert info.rel_step_mse >= 1 and info.warnings == [str(rec[0].message)]
     assert f"{info.rel_step_mse:.3g}" in info.warnings[0]
     # The remedy is real: least squares on the same system, no warning, and far better.
@@ -80,13 +81,14 @@ def test_quality_warning_fires_on_a_bad_pade_model_and_names_the_remedy():
 
 
 def test_quality_warning_compares_with_the_order_below(g8):
-    """G8's Pade error rises from order 4 to 5 (REFERENCE: Pade error need not fall)."""
+    """G8's Pade error with IDM centres rises from order 4 to 5 (REFERENCE: Pade error need
+    not fall)."""
     with pytest.warns(ReductionQualityWarning, match="Pade model of order 4"):
-        _, info5 = reduce_model(g8, 5, full_output=True)
+        _, info5 = reduce_model(g8, 5, center="idm", full_output=True)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        _, info4 = reduce_model(g8, 4, full_output=True)
-        _, info2 = reduce_model(g8, 2, full_output=True)   # no warning on G8 order 2
+        _, info4 = reduce_model(g8, 4, center="idm", full_output=True)
+        _, info2 = reduce_model(g8, 2, center="idm", full_output=True)  # no warning at 2
     assert info5.step_mse > info4.step_mse and info2.warnings == []
 
 

@@ -103,3 +103,13 @@ def test_unconstrained_refinement_of_one_pole_finds_the_exact_pole():
     u, m0, m1 = refine_poles(np.array([-1.0 + 0j]), t, nums.FitTarget(y=y, d=np.zeros(1)),
                              dc=np.array([0.5]), slowest=2.0)
     assert abs(u[0].real + 2.0) < 1e-6 and m1 < 1e-16 < m0
+
+
+def test_improved_centre_reproduces_the_seeds_building_figure():
+    """Seed Fig. 12 / Table: HC-PE-PA 1.758e-09 on the building model at order 6 (t = 0..20 s,
+    2001 points), with the dissertation's improved modified cluster centre (the default)."""
+    from toolbox.models import lti_benchmarks
+
+    res = hcpe(lti_benchmarks.load("building"), t=np.linspace(0.0, 20.0, 2001), min_order=6)
+    assert res.center == "improved"
+    assert abs(res.mse[6] - 1.758e-9) / 1.758e-9 < 0.01

@@ -45,9 +45,9 @@ def test_pendulum_per_output_step_mse_bounded_and_compared_with_bt(pendulum):
     assert best[0] < (0.02 * np.sqrt(mean_square[0])) ** 2 and best[0] < 0.1 * bt[0]
     # every output: better than predicting zero, and better than BT on the first link
     assert np.all(best < mean_square) and best[1] < bt[1]
-    # the seed's HC-PE-PA at order 3 keeps the DC gain but its cart response is off by
-    # about half the step: reported, not hidden
-    assert np.asarray(mse["hcpe-pade"])[0] > 0.1
+    # the seed's HC-PE-PA at order 3 with its improved modified cluster centre (the default,
+    # toolbox/mor/centres.py): the cart within 10 % of the unit step (IDM centres: about half)
+    assert np.asarray(mse["hcpe-pade"])[0] < 0.1
 
 
 def test_pendulum_impulse_and_mass_change(pendulum):

@@ -86,7 +86,7 @@ def _reduce(args) -> int:
     _refuse_unused(args, method)
     options: dict = {}
     if method in ("hcpe", "euclid"):
-        options = {"center": args.center or "idm", "seed": args.seed,
+        options = {"center": args.center or "improved", "seed": args.seed,
                    "ga_init": args.ga_init or "semi-random", "refine": args.refine,
                    "feedthrough": args.feedthrough, "max_units": args.max_units or 40}
         if args.numerator == "ga":
@@ -169,7 +169,7 @@ def _compare(args) -> int:
     sys = load_model(args.model)
     orders = parse_orders(args.orders)
     methods = args.methods.split(",") if args.methods else list(ROWS)
-    rows = compare(sys, orders, methods=methods, t=_grid(args), center=args.center or "idm",
+    rows = compare(sys, orders, methods=methods, t=_grid(args), center=args.center or "improved",
                    seed=args.seed)
     if args.json:
         from toolbox.base import emit_json
@@ -186,7 +186,7 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="building, g8, g10, or a .npz (A, B, C, optional D and invertible "
                         "descriptor E) / .json (num, den) file")
     p.add_argument("--center", choices=CENTRES, default=None,
-                   help="cluster-centre rule of the clustering methods (default: idm)")
+                   help="cluster-centre rule of the clustering methods (default: improved)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the GA and of IRKA (default: %(default)s)")
     p.add_argument("--t-final", type=float, default=None,

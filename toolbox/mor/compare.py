@@ -47,7 +47,7 @@ def _finite_or_none(x: float) -> float | None:
 
 
 def compare(sys: control.StateSpace | control.TransferFunction, orders: Sequence[int], *,
-            methods: Sequence[str] = ROWS, t: object = None, center: str = "idm",
+            methods: Sequence[str] = ROWS, t: object = None, center: str = "improved",
             seed: int = 0, ga_maxiter: int = 400, progress_bar: bool | None = None,
             hierarchies: dict | None = None) -> list[Row]:
     """Reduce ``sys`` to each order with each method and measure every model.
@@ -66,8 +66,8 @@ def compare(sys: control.StateSpace | control.TransferFunction, orders: Sequence
         as singular perturbation has one.
     t : array_like, optional
         Step-response grid (uniform, from 0); default from the slowest pole.
-    center : {"idm", "modified"}
-        Cluster centre rule for the HC-PE rows.
+    center : {"improved", "idm", "modified"}
+        Cluster centre rule for the HC-PE rows (:mod:`toolbox.mor.centres`).
     seed : int
         Seed of the GA and of IRKA.
     ga_maxiter : int

@@ -29,7 +29,7 @@ every level. Above it the search is lazy, with every merge still chosen by its s
 * a candidate scored at an earlier level keeps its score as an MSE change against that level,
   and only new pairs and the ``RESCORE`` best stale ones are scored again (lazy greedy).
 
-Only above ``PRESTAGE_UNITS`` units (e.g. a thousand real poles) does a pre-clustering stage
+Only above ``PRESTAGE_ABOVE`` units (e.g. a thousand real poles) does a pre-clustering stage
 (scipy's Ward linkage on the same features) first group them to ``PRESTAGE_UNITS``. What ran
 is recorded in the result (``prestage``); ``benchmarks/mor_scale.py`` measures it against the
 exhaustive search.
@@ -59,8 +59,9 @@ RIDGE = 1e-12
 NEIGHBOURS = 4
 #: Lazy search (more than ``max_units`` units): the RESCORE best stale scores are rescored.
 RESCORE = 6
-#: Above this many units a Ward pre-stage groups them to this many first.
-PRESTAGE_UNITS = 150
+#: Above PRESTAGE_ABOVE units a Ward pre-stage groups them to PRESTAGE_UNITS first.
+PRESTAGE_ABOVE = 300
+PRESTAGE_UNITS = 60
 
 
 @dataclass
@@ -602,7 +603,7 @@ def _prestage(units: np.ndarray, max_units: int, center: str
     return groups, info
 
 
-def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "idm",
+def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "improved",
          method: str = "hcpe", t: object = None, feedthrough: bool = False,
          stabilize: object = None, min_order: int = 1, max_units: int = 40,
          progress_bar: bool | None = None) -> HCPEResult:
@@ -615,8 +616,8 @@ def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "idm
     numerator : {"pade", "ls", "ga"}
         Numerator used to score candidates. ``"ga"`` scores with Pade; run the GA on a
         chosen level with :meth:`HCPEResult.ga`.
-    center : {"idm", "modified"}
-        Cluster-centre rule (:mod:`toolbox.mor.centres`).
+    center : {"improved", "idm", "modified"}
+        Cluster-centre rule (:mod:`toolbox.mor.centres`); ``"improved"`` is the seed's.
     method : {"hcpe", "euclid"}
         Similarity: step-response MSE (HC-PE) or Euclidean distance between centres.
     t : array_like, optional
@@ -658,7 +659,8 @@ def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "idm
     prep = prepare(as_statespace(sys), t=t, stabilize_with=stabilize)
     units = prep.units
     n_units = units.size
-    groups, pre = _prestage(units, max(PRESTAGE_UNITS, max_units), center)
+    groups, pre = _prestage(units, max(PRESTAGE_UNITS, max_units), center) \
+        if n_units > max(PRESTAGE_ABOVE, max_units) else _prestage(units, n_units, center)
     if len(groups) > max_units:
         pre = dict(pre or {}, neighbours=NEIGHBOURS, exhaustive_below=max_units)
     n_params = sum(1 if units[g[0]].imag == 0 else 2 for g in groups)

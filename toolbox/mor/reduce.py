@@ -120,7 +120,8 @@ def reduce_model(sys: control.TransferFunction | control.StateSpace,
     full_output : bool
         Also return a :class:`ReductionInfo` (a list of ``(model, info)`` for several orders).
     **options
-        Clustering methods: ``center`` ("idm" | "modified"), ``t`` (uniform grid from 0),
+        Clustering methods: ``center`` ("improved" | "idm" | "modified"), ``t`` (uniform
+        grid from 0),
         ``refine`` (bool, with ``numerator="ls"``), ``feedthrough`` (bool, with "ls"),
         ``ga_init`` ("semi-random" | "random"), ``seed``, ``popsize`` (>= 1), ``maxiter``
         (>= 1, GA), ``stabilize`` (None: keep unstable poles and reduce the stable part;
