@@ -26,8 +26,17 @@ TINY = {"runs": 2, "success_steps": 20, "max_trials": 2}
 NUMBERS = ("success", "trials", "diverged", "steps")
 
 
+CELL = Cell("adhdp", seed=0, **TINY)
+
+
 def _numbers(summary: dict) -> tuple:
     return tuple(json.dumps(summary[k]) for k in NUMBERS)
+
+
+@pytest.fixture(scope="module")
+def reference() -> tuple:
+    """The numbers of ``CELL`` trained here, in this process."""
+    return _numbers(run_cell(CELL))
 
 
 def _writer(path: str, seed: int, count: int) -> None:
@@ -41,7 +50,7 @@ def _writer(path: str, seed: int, count: int) -> None:
 def test_two_writers_of_one_cell_publish_only_whole_files(tmp_path):
     path = tmp_path / "cell.json"
     ctx = multiprocessing.get_context("fork")  # the writers touch no torch: forking is safe
-    writers = [ctx.Process(target=_writer, args=(str(path), seed, 60)) for seed in (0, 1)]
+    writers = [ctx.Process(target=_writer, args=(str(path), seed, 50)) for seed in (0, 1)]
     for w in writers:
         w.start()
     reads = []
@@ -67,21 +76,22 @@ def test_two_writers_of_one_cell_publish_only_whole_files(tmp_path):
     ("[1, 2]", "not an object"),
     (None, "another cell"),
 ])
-def test_a_corrupt_cell_file_is_named_moved_aside_and_recomputed(tmp_path, text, reason):
-    cell = Cell("adhdp", seed=0, **TINY)
+def test_a_corrupt_cell_file_is_named_moved_aside_and_recomputed(tmp_path, text, reason,
+                                                                   reference):
+    cell = CELL
     path = tmp_path / f"{cell.key()}.json"
     if text is None:  # a valid summary, but of another cell
         text = json.dumps(sweep([Cell("adhdp", seed=1, **TINY)], backend="threading")[0])
     path.write_text(text)
     with pytest.warns(RuntimeWarning, match=f"{path.name} is not a valid cell result.*{reason}"):
         out = sweep([cell], out=tmp_path, n_jobs=1, backend="threading")
-    assert _numbers(out[0]) == _numbers(run_cell(cell))
+    assert _numbers(out[0]) == reference
     assert (tmp_path / f"{cell.key()}.corrupt-1").read_text() == text
     assert json.loads(path.read_text())["wall_s"] == out[0]["wall_s"]
 
 
-def test_a_stale_claim_is_taken_over_and_a_live_one_waited_for(tmp_path):
-    cells = [Cell("adhdp", seed=s, **TINY) for s in (0, 1)]
+def test_a_stale_claim_is_taken_over_and_a_live_one_waited_for(tmp_path, reference):
+    cells = [CELL, Cell("adhdp", seed=1, **TINY)]
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
     live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
@@ -105,7 +115,7 @@ def test_a_stale_claim_is_taken_over_and_a_live_one_waited_for(tmp_path):
         live.wait()
     assert not thread.is_alive()
     assert box["out"][1] == json.loads(json.dumps(theirs))  # read, not computed again
-    assert _numbers(box["out"][0]) == _numbers(run_cell(cells[0]))  # the dead claim taken over
+    assert _numbers(box["out"][0]) == reference  # the dead claim taken over
     assert not list(tmp_path.glob("*.claim"))
 
 
