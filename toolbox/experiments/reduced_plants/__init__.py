@@ -33,8 +33,9 @@ full linear model and in MuJoCo.
 writes ``reports/reduced_plants.md``.
 
 The package: :mod:`.runs` (settings, loops, reductions, simulations, checks), :mod:`.figures`,
-:mod:`.tables`, :mod:`.experiment` (the two pipelines and :func:`run`) and :mod:`.report`; every
-public name is re-exported here.
+:mod:`.tables`, :mod:`.experiment` (the two pipelines and :func:`run`), :mod:`.report` and
+``__main__`` (``python -m toolbox.experiments.reduced_plants``); every public name is re-exported
+here.
 """
 
 from __future__ import annotations
