@@ -163,8 +163,7 @@ def test_ctrl_c_saves_the_partial_agent_and_exits_130(tmp_path):
 def test_a_closed_pipe_ends_quietly():
     """``toolbox ... --json | head -c 0``: the reader is gone before the JSON is written."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "toolbox", "train", "maze2d", "--algo", "q", "--runs", "1",
-         "--episodes", "2", "--json"],
+        [sys.executable, "-m", "toolbox", "reduce", "g8", "--order", "2", "--json"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=ENV)
     proc.stdout.close()
     err = proc.stderr.read().decode()
