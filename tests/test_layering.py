@@ -7,7 +7,8 @@ A ``from package import name`` counts as an edge to ``package.name`` when that i
 ``package`` otherwise. The rules:
 
 * no import cycles among the package's modules;
-* a CLI module (``cli.py``, ``*_cli.py``) is imported only by CLI modules;
+* a CLI module (``cli.py``, ``*_cli.py``) is imported only by CLI modules, and a family's CLI
+  only by its own family or the top-level command line;
 * no library module (models, nets, mor, sim, adp, vgl, mazes, planning) imports
   ``toolbox.experiments`` or a CLI module;
 * no file cites REFERENCE.md (a page outside the repository): the code cites ``docs/``;
@@ -146,6 +147,19 @@ def test_no_import_cycles():
 def test_only_cli_modules_import_cli_modules():
     bad = _edges(lambda a, b: _is_cli(b) and not _is_cli(a) and a != "toolbox.__main__")
     assert bad == [], f"non-CLI modules importing a CLI module: {bad}"
+
+
+def test_no_family_imports_another_familys_cli():
+    """Only the top-level command line (``toolbox.cli``, ``toolbox.train_cli``) gathers the
+    families' CLI modules; ``toolbox.vgl`` may not borrow from ``toolbox.adp.cli``, say."""
+
+    def family(name: str) -> str | None:
+        parts = name.split(".")
+        return parts[1] if len(parts) > 2 else None
+
+    bad = _edges(lambda a, b: _is_cli(b) and family(b) is not None
+                 and family(a) is not None and family(a) != family(b))
+    assert bad == [], f"modules importing another family's CLI: {bad}"
 
 
 def test_library_modules_import_neither_experiments_nor_cli():
