@@ -27,7 +27,7 @@ import argparse
 from types import ModuleType
 from typing import Any
 
-from toolbox.base import check_memory, count, refuse_options
+from toolbox.base import check_memory, count, refuse_options, tensor_bytes
 from toolbox.sim import video
 
 #: ``train`` options by destination name -> flag (for :func:`toolbox.base.refuse_options`).
@@ -208,16 +208,7 @@ def _estimate_bytes(family: str, args: argparse.Namespace, runs: int) -> float:
         task = tasks.make(args.plant)
         one = make_agent(args.algo, task, runs=1, seed=0).state_dict()
         recorded = 8 * (1 + task.n) * (args.iterations or 12000)
-    tensors = sum(t.numel() * t.element_size() for t in _tensors(one))
-    return runs * (4.0 * tensors + recorded)
-
-
-def _tensors(tree: Any) -> list[Any]:
-    if isinstance(tree, dict):
-        return [t for v in tree.values() for t in _tensors(v)]
-    if isinstance(tree, (list, tuple)):
-        return [t for v in tree for t in _tensors(v)]
-    return [tree] if hasattr(tree, "numel") else []
+    return runs * (4.0 * tensor_bytes(one) + recorded)
 
 
 def _train(args: argparse.Namespace) -> int:
