@@ -56,10 +56,15 @@ def _resolve(module: str, level: int, here: str, is_package: bool) -> str:
 
 
 @functools.cache
+def _tree(source: str) -> ast.Module:
+    return ast.parse(source)
+
+
+@functools.cache
 def _nodes(source: str) -> tuple[list[ast.Import | ast.ImportFrom], set[str]]:
     """The import statements of ``source`` (any scope) and its string constants, in one walk."""
     imports, strings = [], set()
-    for node in ast.walk(ast.parse(source)):
+    for node in ast.walk(_tree(source)):
         if isinstance(node, (ast.Import, ast.ImportFrom)):
             imports.append(node)
         elif isinstance(node, ast.Constant) and isinstance(node.value, str):
@@ -204,3 +209,16 @@ def test_toolbox_fast_is_read_only_by_the_budget():
     readers = [str(p.relative_to(ROOT)) for p in _repository_files()
                if read.search(p.read_text(errors="replace"))]
     assert readers == [], f"files reading TOOLBOX_FAST themselves: {readers}"
+
+
+def test_one_dtype_defined_in_the_bottom_module():
+    """``DTYPE`` is defined once, in :mod:`toolbox.base`; every other module imports it."""
+    defining = sorted(name for name, path in MODULES.items()
+                      for node in _tree(path.read_text()).body
+                      if isinstance(node, (ast.Assign, ast.AnnAssign))
+                      and "DTYPE" in {t.id for t in (node.targets if isinstance(node, ast.Assign)
+                                                      else [node.target])
+                                      if isinstance(t, ast.Name)})
+    assert defining == []  # toolbox.base provides it through its module __getattr__
+    base = (ROOT / "toolbox" / "base.py").read_text()
+    assert 'if name == "DTYPE":' in base and "return torch.float64" in base
