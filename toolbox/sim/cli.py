@@ -90,7 +90,7 @@ def _watch(args: argparse.Namespace) -> Any:
     if controller not in allowed and not (kind == "agent" and folder and "agent:DIR" in allowed):
         raise ValueError(f"--controller {controller!r} is not allowed for {args.plant}; "
                          f"allowed: {', '.join(allowed)}")
-    seconds = args.seconds if args.seconds is not None else (60.0 if args.plant == "arena"
+    seconds = args.seconds if args.seconds is not None else (120.0 if args.plant == "arena"
                                                              else 10.0)
     if args.theta0 is not None and args.plant not in ("cartpole", "triple_pendulum"):
         raise ValueError(f"--theta0 does not apply to {args.plant} (it has no pole); allowed "
@@ -149,7 +149,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      "computed-torque, lqr or agent:DIR (a value-gradient agent of toolbox "
                      "train diffdrive --save DIR); arena: fuzzy (default: the first named)")
     sim.add_argument("--seconds", type=float, default=None,
-                     help="simulated seconds (default 10; arena 60, ending at the goal)")
+                     help="simulated seconds (default 10; arena 120, ending at the goal)")
     sim.add_argument("--seed", type=int, default=0,
                      help="seed of the initial tilt's sign, the robot's disturbance or the "
                      "arena's start heading (default 0)")

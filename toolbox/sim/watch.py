@@ -369,7 +369,7 @@ def arena_watch(drives: list[Any]) -> Watch:
                  camera="above", mocap_pos=np.concatenate([m for _, m in rows]))
 
 
-def arena(*, seconds: float = 60.0, seed: int = 0, new_obstacle: bool = True) -> Watch:
+def arena(*, seconds: float = 120.0, seed: int = 0, new_obstacle: bool = True) -> Watch:
     """The fuzzy obstacle avoider driving the MJCF robot through the arena along the grid's
     shortest path (waypoints by line of sight), from a seeded heading, with the box added
     mid-run; stops at the goal or after ``seconds``.
