@@ -7,7 +7,7 @@ stays fast.
 Examples
 --------
 >>> import control, toolbox
->>> g = control.tf([1, 3], [1, 6, 11, 6])
+>>> g = control.tf([1, 4], [1, 6, 11, 6])
 >>> gr = toolbox.reduce_model(g, 2)
 >>> gr.den[0][0].size
 3
