@@ -11,11 +11,11 @@ import torch
 from toolbox.models import cartpole
 
 from toolbox.adp import ALGORITHMS, io, make_agent, runner, tasks
-from toolbox.train_cli import register
 from toolbox.adp.noise import Noise
 from toolbox.adp.returns import lambda_returns
 from toolbox.adp.tasks import cartpole_step_torch
 from toolbox.nets import BatchedMLP, Quadratic
+from toolbox.train_cli import register
 
 D = torch.float64
 
