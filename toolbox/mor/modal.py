@@ -179,7 +179,7 @@ class FitData:
 #: steps follows.
 ALS_RTOL = 1e-6
 ALS_MAXITER = 100
-POLISH_ITERS = 30
+POLISH_ITERS = 20
 
 
 def _lstsq(M: np.ndarray, Y: np.ndarray) -> np.ndarray:
@@ -270,9 +270,42 @@ def rank_one_fit(poles: PoleSet, thetas: list[np.ndarray], d: np.ndarray, fit: F
     X = step_response(Ab, np.eye(n), np.eye(n), np.zeros((n, n)), fit.t)  # (N, n, n)
     D0 = np.asarray(d, dtype=float).reshape(p, m)
     indicator = np.tile(np.eye(m), (N, 1))  # (N*m, m): the direct term of each input
+    # X(t) is block diagonal (1x1 real, 2x2 pair blocks): each state couples to at most one
+    # partner, so X B and C X are elementwise products (no large matrix products, which
+    # are slow with threaded BLAS on a busy machine). Jordan chains use the dense X.
+    if not poles.has_repeats:
+        partner = np.arange(n)
+        i = 0
+        for pole, _ in poles.groups:
+            if pole.imag != 0:
+                partner[i], partner[i + 1] = i + 1, i
+                i += 2
+            else:
+                i += 1
+        Xd = np.diagonal(X, axis1=1, axis2=2).copy()                     # X[k, a, a]
+        Xo = np.where(partner == np.arange(n), 0.0, X[:, np.arange(n), partner])
+
+        def xb(B: np.ndarray) -> np.ndarray:
+            """``X(t) B``, shape (N, n, m)."""
+            return Xd[:, :, None] * B[None] + Xo[:, :, None] * B[partner][None]
+
+        def cx(C: np.ndarray) -> np.ndarray:
+            """``C X(t)``, shape (N, p, n)."""
+            return C[None] * Xd[:, None, :] + C[:, partner][None] * Xo[:, partner][:, None, :]
+    else:
+        def xb(B: np.ndarray) -> np.ndarray:
+            return np.einsum("kab,bj->kaj", X, B)
+
+        def cx(C: np.ndarray) -> np.ndarray:
+            return np.einsum("ia,kab->kib", C, X)
+
+    def response(C: np.ndarray, XB: np.ndarray) -> np.ndarray:
+        """``C X(t) B`` from ``X(t) B``, shape (N, p, m)."""
+        return (XB.transpose(0, 2, 1).reshape(N * m, n) @ C.T).reshape(N, m, p) \
+            .transpose(0, 2, 1)
 
     def c_step(B: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        M = np.einsum("kab,bj->kja", X, B).reshape(N * m, n)
+        M = xb(B).transpose(0, 2, 1).reshape(N * m, n)
         if fit.feedthrough:
             sol = _lstsq(np.hstack([M, indicator]), fit.y.transpose(0, 2, 1).reshape(N * m, p))
             return sol[:n].T, sol[n:].T
@@ -280,11 +313,10 @@ def rank_one_fit(poles: PoleSet, thetas: list[np.ndarray], d: np.ndarray, fit: F
         return _lstsq(M, rhs).T, D
 
     def b_step(C: np.ndarray, D: np.ndarray) -> np.ndarray:
-        L = np.einsum("ia,kab->kib", C, X).reshape(N * p, n)
-        return _lstsq(L, (fit.y - D[None]).reshape(N * p, m))
+        return _lstsq(cx(C).reshape(N * p, n), (fit.y - D[None]).reshape(N * p, m))
 
     def mse(B: np.ndarray, C: np.ndarray, D: np.ndarray) -> float:
-        res = fit.y - D[None] - np.einsum("ia,kab,bj->kij", C, X, B, optimize=True)
+        res = fit.y - D[None] - response(C, xb(B))
         return float(np.mean(res * res))
 
     def polish(B: np.ndarray, C: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -296,20 +328,20 @@ def rank_one_fit(poles: PoleSet, thetas: list[np.ndarray], d: np.ndarray, fit: F
 
         def residual(x):
             Bx, Cx = split(x)
-            return np.einsum("ia,kab,bj->kij", Cx, X, Bx, optimize=True) - (fit.y - D[None])
+            return response(Cx, xb(Bx)) - (fit.y - D[None])
 
         def normal_equations(x, r):
             """``J'J`` and ``J'r`` from their blocks, without forming ``J``: the B-B block
             is ``G_B (x) I_m``, the C-C block ``I_p (x) G_C``."""
             Bx, Cx = split(x)
-            CX = np.einsum("ia,kab->kib", Cx, X)                   # d y_kij / d B_bj
-            XB = np.einsum("kab,bj->kaj", X, Bx)                   # d y_kij / d C_ia
-            GB = np.einsum("kib,kic->bc", CX, CX)
-            GC = np.einsum("kaj,kcj->ac", XB, XB)
-            GBC = np.einsum("kib,kaj->bjia", CX, XB).reshape(nb, p * n)
+            CX = cx(Cx).reshape(N * p, n)                          # d y_kij / d B_bj
+            XB = xb(Bx)                                            # d y_kij / d C_ia
+            XBt = XB.transpose(0, 2, 1).reshape(N * m, n)
+            GB, GC = CX.T @ CX, XBt.T @ XBt
+            GBC = np.einsum("kib,kaj->bjia", CX.reshape(N, p, n), XB).reshape(nb, p * n)
             G = np.block([[np.kron(GB, np.eye(m)), GBC], [GBC.T, np.kron(np.eye(p), GC)]])
-            g = np.concatenate([np.einsum("kib,kij->bj", CX, r).ravel(),
-                                np.einsum("kaj,kij->ia", XB, r).ravel()])
+            g = np.concatenate([(CX.T @ r.reshape(N * p, m)).ravel(),
+                                (r.transpose(0, 2, 1).reshape(N * m, p).T @ XBt).ravel()])
             return G, g
 
         x = np.concatenate([B.ravel(), C.ravel()])

@@ -30,6 +30,8 @@ _CLUSTER_OPTIONS = {"center", "t", "refine", "feedthrough", "ga_init", "seed", "
 _BASELINE_OPTIONS = {"bt": set(), "spa": set(), "hankel": set(),
                      "irka": {"tol", "maxiter", "seed"}}
 _DEFAULT_NAME = re.compile(r"sys\[\d+\]")
+#: A Pade/GA model warns when its step MSE exceeds this multiple of the model one order lower.
+LOWER_ORDER_MARGIN = 1.1
 
 
 class ReductionQualityWarning(UserWarning):
@@ -143,8 +145,9 @@ def reduce_model(sys: control.TransferFunction | control.StateSpace,
     Warns
     -----
     ReductionQualityWarning
-        A Pade or GA model that is unstable, has a relative step MSE >= 1 or is worse than
-        the model one order lower; ``numerator="ls"`` is the remedy.
+        A Pade or GA model that is unstable, has a relative step MSE >= 1 or a step MSE
+        more than 10 % above the Pade model one order lower; ``numerator="ls"`` is the
+        remedy.
 
     Examples
     --------
@@ -309,7 +312,7 @@ def _check_quality(res: HCPEResult, model: control.StateSpace, order: int, numer
             lower = _errors(res, res.exact_order(res.model(order - 1), order - 1))[0]
         except ValueError:
             lower = None
-        if lower is not None and info.step_mse > lower:
+        if lower is not None and info.step_mse > LOWER_ORDER_MARGIN * lower:
             problems.append(f"its step MSE {info.step_mse:.3e} is above the {lower:.3e} of the "
                             f"Pade model of order {order - 1}")
     if not problems:
