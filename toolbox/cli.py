@@ -115,9 +115,12 @@ def check_paths(args: argparse.Namespace) -> None:
     """
     overwrite = bool(getattr(args, "overwrite", False))
     if getattr(args, "save", None):
-        from toolbox.saves import check_target
+        from toolbox.saves import SaveError, check_target
 
-        check_target(args.save, overwrite=overwrite)
+        try:
+            check_target(args.save, overwrite=overwrite)
+        except SaveError as exc:  # name the option as well as the path
+            raise SaveError(f"--save {exc}") from None
         check_output_folder(args.save, "--save")
     if getattr(args, "out", None):
         check_output_folder(args.out, "--out")
