@@ -220,3 +220,11 @@ def test_hdp_actor_on_mujoco_fails_when_the_analytic_twin_does(tmp_path):
             up[task.failed(x).numpy() & (up == steps)] = t + 1
     assert rep["seconds_up_per_run"] == pytest.approx(up * task.params.dt, abs=0.041)
     assert rep["theta0_deg"] == pytest.approx(3.0) and rep["runs"] == 3
+
+
+def test_evaluate_render_is_checked_before_the_replay(tmp_path, capsys):
+    folder = str(tmp_path / "lq")
+    _json(["train", "lq2", "--algo", "adhdp", "--runs", "1", "--max-trials", "2",
+           "--save", folder])
+    rc, out, err = _cli(["evaluate", folder, "--render", str(tmp_path / "run.gif")], capsys)
+    assert rc == 2 and out == "" and err.count("\n") == 1 and "has no MuJoCo model" in err

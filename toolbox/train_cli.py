@@ -253,6 +253,10 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.steps is not None and args.steps < 1:
         raise ValueError(f"--steps={args.steps} is not allowed; allowed: an integer >= 1 "
                          "(leave it out for the training's steps)")
+    if args.render:
+        from toolbox.sim.watch import check_saved
+
+        check_saved(args.dir)
     video.check_args(args)
     status = int(_module(_saved_family(args.dir)).evaluate_command(args) or 0)
     if args.render:

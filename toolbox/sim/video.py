@@ -324,6 +324,9 @@ def save(frames: np.ndarray, path: str | os.PathLike, fps: float = DEFAULT_FPS) 
     """Write ``frames`` ``(n, H, W, 3)`` to ``path``: ``.gif`` or ``.mp4`` all of them at ``fps``,
     ``.png`` the last one. Returns the path.
 
+    A GIF shows identical neighbouring frames as one frame of their summed duration (Pillow's
+    encoder merges them), so it may hold fewer frames than ``n``; it plays as long.
+
     Examples
     --------
     >>> import tempfile, os
@@ -392,7 +395,7 @@ def write(plant: Any, qpos: np.ndarray, path: str | os.PathLike, *, dt: float,
     frames = record(plant, qpos, dt=dt, fps=fps, width=width, height=height, camera=camera,
                     mocap_pos=mocap_pos)
     save(frames, path, fps=fps)
-    return {"path": os.fspath(path), "frames": len(frames), "fps": fps, "width": width,
+    return {"path": os.fspath(path), "frames": len(frames), "fps": float(fps), "width": width,
             "height": height, "bytes": os.path.getsize(path)}
 
 

@@ -180,6 +180,34 @@ def hdp_agent(folder: str, *, seconds: float = 10.0, seed: int = 0,
     return Watch(plant.model, trajectory, float(plant.params.dt), report)
 
 
+def check_saved(folder: str) -> str:
+    """The family (``"hdp"`` or ``"vgl"``) of the saved agent in ``folder`` if it can be watched
+    in MuJoCo (cart-pole HDP-family agents, robot value-gradient agents), else ``ValueError``.
+
+    Examples
+    --------
+    >>> check_saved("/nonexistent")
+    Traceback (most recent call last):
+    ...
+    FileNotFoundError: /nonexistent holds no saved agent (no agent.json)
+    """
+    import json
+    from pathlib import Path
+
+    meta_file = Path(folder) / "agent.json"
+    if not meta_file.is_file():
+        raise FileNotFoundError(f"{folder} holds no saved agent (no agent.json)")
+    meta = json.loads(meta_file.read_text())
+    family, plant = meta.get("family", "hdp"), meta.get("plant")
+    allowed = {"hdp": ("cartpole", "mjcf:cartpole"), "vgl": ("diffdrive", "mjcf:diffdrive")}
+    if plant not in allowed.get(family, ()):
+        raise ValueError(f"--render: the agent in {folder} ({family} family) was trained on "
+                         f"{plant!r}, which has no MuJoCo model to watch; allowed: HDP-family "
+                         "agents of cartpole, mjcf:cartpole, value-gradient agents of diffdrive, "
+                         "mjcf:diffdrive")
+    return str(family)
+
+
 def saved_agent(folder: str, *, steps: int | None = None, seed: int = 0) -> Watch:
     """A saved agent (``toolbox train ... --save DIR``) on its MJCF plant: an HDP-family
     cart-pole actor (:func:`hdp_agent`) or a value-gradient robot actor (:func:`robot`), for
@@ -192,13 +220,7 @@ def saved_agent(folder: str, *, steps: int | None = None, seed: int = 0) -> Watc
     ...
     FileNotFoundError: /nonexistent holds no saved agent (no agent.json)
     """
-    import json
-    from pathlib import Path
-
-    meta = Path(folder) / "agent.json"
-    if not meta.is_file():
-        raise FileNotFoundError(f"{folder} holds no saved agent (no agent.json)")
-    family = json.loads(meta.read_text()).get("family", "hdp")
+    family = check_saved(folder)
     period = 0.02 if family == "hdp" else 0.01
     seconds = 10.0 if steps is None else steps * period
     if family == "hdp":
