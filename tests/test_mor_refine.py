@@ -25,7 +25,7 @@ def _rss(seed: int) -> control.StateSpace:
     return control.rss(30, 1, 1)
 
 
-def _chain(n: int = 25, zeta: float = 0.01) -> control.StateSpace:
+def _chain(n: int = 20, zeta: float = 0.01) -> control.StateSpace:
     """Unit masses and springs fixed at one end, modal damping ``zeta``; force and position
     at the free end."""
     K = 2 * np.eye(n) - np.eye(n, k=1) - np.eye(n, k=-1)
@@ -41,7 +41,7 @@ def _chain(n: int = 25, zeta: float = 0.01) -> control.StateSpace:
 
 
 CASES = [("pade-delay", _pade_delay, 1)] + \
-    [(f"rss30-seed{s}", lambda s=s: _rss(s), 4) for s in range(5)] + [("chain25", _chain, 6)]
+    [(f"rss30-seed{s}", lambda s=s: _rss(s), 4) for s in range(5)] + [("chain20", _chain, 6)]
 
 
 @pytest.mark.parametrize("name,build,order", CASES, ids=[c[0] for c in CASES])

@@ -65,8 +65,13 @@ def step_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray,
     True
     """
     lam, V = np.linalg.eig(A)
-    if np.linalg.cond(V) < 1e8:
-        W = np.linalg.solve(V, B.astype(complex))
+    try:
+        Vinv = np.linalg.inv(V)
+    except np.linalg.LinAlgError:
+        Vinv = None
+    # 1-norm condition number from the inverse that is needed anyway (an SVD costs ~5x more)
+    if Vinv is not None and np.linalg.norm(V, 1) * np.linalg.norm(Vinv, 1) < 1e8:
+        W = Vinv @ B.astype(complex)
         CV = C @ V
         lt = np.outer(t, lam)
         with np.errstate(divide="ignore", invalid="ignore"):
