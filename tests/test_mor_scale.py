@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from toolbox.models import mor_suite
+
 from toolbox.mor import numerators as nums
 from toolbox.mor.centres import cluster_centre
 from toolbox.mor.hcpe import _PadeLevel, hcpe
