@@ -310,10 +310,16 @@ def _full_mse(model: control.StateSpace, prep) -> float:
 
 
 def _dc_change(model: control.StateSpace, prep) -> float:
-    if prep.n_kept and np.any(np.abs(prep.kept) == 0):
+    """Relative change of the DC gain; NaN where either model has a pole at the origin."""
+    scale_a = max(1.0, float(np.max(np.abs(prep.ss.A), initial=0.0)))
+    if prep.n_kept and np.any(np.abs(prep.kept) <= 1e-9 * scale_a):
         return float("nan")
-    g0 = np.atleast_1d(np.asarray(prep.ss.D - prep.ss.C @ np.linalg.solve(prep.ss.A, prep.ss.B)))
-    gr = np.atleast_1d(np.asarray(model.D - model.C @ np.linalg.solve(model.A, model.B)))
+    try:
+        g0 = np.atleast_1d(np.asarray(prep.ss.D - prep.ss.C @ np.linalg.solve(prep.ss.A,
+                                                                              prep.ss.B)))
+        gr = np.atleast_1d(np.asarray(model.D - model.C @ np.linalg.solve(model.A, model.B)))
+    except np.linalg.LinAlgError:
+        return float("nan")
     scale = max(float(np.max(np.abs(g0))), np.finfo(float).tiny)
     return float(np.max(np.abs(gr - g0)) / scale)
 
