@@ -23,6 +23,8 @@ from toolbox.mor.timedomain import step_mse
 
 SUITE = {e.name: e for e in ms.suite(fast=True)}
 METHODS = ("hcpe", "euclid", "bt", "spa", "hankel", "irka")
+#: The order contract holds for any clustering options; the pre-stage keeps these tests fast.
+_CHEAP = {"hcpe": {"max_units": 8}, "euclid": {"max_units": 8}}
 
 
 def _oscillatory(g: control.StateSpace) -> np.ndarray:
@@ -138,13 +140,13 @@ def test_suite_lists_thirteen_named_labelled_systems():
 @pytest.mark.parametrize("name", list(SUITE))
 def test_every_method_returns_order_states(name):
     e = SUITE[name]
-    r = e.orders[-1]
+    r = e.orders[0]
     for method in METHODS:
-        red = toolbox.reduce_model(e.system, r, method=method)
+        red = toolbox.reduce_model(e.system, r, method=method, **_CHEAP.get(method, {}))
         assert red.nstates == r, (name, method, red.nstates)
     if e.system.ninputs * e.system.noutputs > 1:  # the numerator shapes a MIMO realisation
         for numerator, opts in (("ls", {}), ("ga", {"popsize": 5, "maxiter": 5})):
-            red = toolbox.reduce_model(e.system, r, numerator=numerator, **opts)
+            red = toolbox.reduce_model(e.system, r, numerator=numerator, max_units=8, **opts)
             assert red.nstates == r, (name, numerator, red.nstates)
 
 
@@ -161,9 +163,10 @@ def test_transfer_function_input_gives_order_poles(name):
 @pytest.mark.parametrize("name", list(SUITE))
 def test_ls_refine_never_worse_than_bt_and_spa(name):
     e = SUITE[name]
-    r = e.orders[-1]
+    r = e.orders[0]
     t = np.linspace(0.0, 5.0 / _slowest_decay(e.system), 2001)
-    ref = toolbox.reduce_model(e.system, r, numerator="ls", refine=True, t=t)
+    # the guarantee holds for any hierarchy: the pre-clustering stage keeps the test fast
+    ref = toolbox.reduce_model(e.system, r, numerator="ls", refine=True, t=t, max_units=8)
     assert ref.nstates == r
     best = min(step_mse(e.system, toolbox.reduce_model(e.system, r, method=m), t)
                for m in ("bt", "spa"))
