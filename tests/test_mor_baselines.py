@@ -280,3 +280,15 @@ def test_non_finite_refused(method):
 def test_transfer_function_accepted(g8):
     assert isinstance(balanced_truncation(G8, 3), control.StateSpace)
     assert hinf_error(balanced_truncation(G8, 3), balanced_truncation(g8, 3)) <= 1e-10
+
+
+def test_stiff_finite_element_beam_keeps_its_slow_modes_reducible():
+    # A stiff FE model (||A|| ~ 1e7) with light damping: the slow modes are stable and BT
+    # reduces them; the error obeys the balanced-truncation bound 2 * sum of the tail HSVs.
+    from toolbox.models.mor_suite import cantilever_beam
+
+    g = cantilever_beam(50)
+    r = balanced_truncation(g, 4)
+    assert r.nstates == 4 and np.all(np.real(r.poles()) < 0)
+    hsv = hankel_singular_values(g)
+    assert hinf_error(g, r) <= 2 * hsv[4:].sum() * (1 + 1e-6)

@@ -45,8 +45,8 @@ __all__ = ["balanced_truncation", "hankel_norm", "irka", "singular_perturbation"
 System = control.StateSpace | control.TransferFunction
 Realisation = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
-# Poles with Re(p) >= -_BOUNDARY_TOL * max(1, ||A||) (discrete: |p| >= 1 - _BOUNDARY_TOL) are
-# treated as unstable and kept: keeping a stable mode is always safe, reducing a marginal one
+# Poles with Re(p) >= -max(_BOUNDARY_TOL * max(1, |p|), 100 eps ||A||) (discrete:
+# |p| >= 1 - _BOUNDARY_TOL) are treated as unstable and kept: keeping a stable mode is always safe, reducing a marginal one
 # would need Gramians that do not exist.
 _BOUNDARY_TOL = float(np.sqrt(np.finfo(float).eps))
 # Hankel singular values closer than this (relative) count as one multiple value.
@@ -66,7 +66,11 @@ def _stable_mask(poles: np.ndarray, discrete: bool, scale: float) -> np.ndarray:
     """True for poles safely inside the stability region (see ``_BOUNDARY_TOL``)."""
     if discrete:
         return np.abs(poles) < 1.0 - _BOUNDARY_TOL
-    return poles.real < -_BOUNDARY_TOL * max(1.0, scale)
+    # Relative to each pole's own size, with a floor at the eigenvalue solver's error
+    # (~eps ||A||): a stiff model's slow, lightly damped modes stay stable.
+    margin = np.maximum(_BOUNDARY_TOL * np.maximum(1.0, np.abs(poles)),
+                        100.0 * np.finfo(float).eps * scale)
+    return poles.real < -margin
 
 
 def _split(sys: control.StateSpace) -> tuple[Realisation, tuple[np.ndarray, ...]]:
