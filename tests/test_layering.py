@@ -11,7 +11,7 @@ A ``from package import name`` counts as an edge to ``package.name`` when that i
   only by its own family or the top-level command line;
 * no library module (models, nets, mor, sim, adp, vgl, mazes, planning) imports
   ``toolbox.experiments`` or a CLI module;
-* no file cites REFERENCE.md (a page outside the repository): the code cites ``docs/``;
+* no file cites the shared reference page outside the repository: the code cites ``docs/``;
 * ``TOOLBOX_FAST`` is read only by :mod:`toolbox.base`.
 """
 
@@ -192,11 +192,11 @@ def _repository_files() -> tuple[Path, ...]:
 
 
 def test_no_file_cites_reference_md():
-    pattern = re.compile(r"REFERENCE\.md")
-    this = Path(__file__).resolve()
+    name = "REFERENCE" + ".md"  # spelt in two parts so that this file does not cite it either
+    pattern = re.compile(re.escape(name))
     bad = [str(p.relative_to(ROOT)) for p in _repository_files()
-           if p.resolve() != this and pattern.search(p.read_text(errors="replace"))]
-    assert bad == [], f"files citing REFERENCE.md (cite docs/ instead): {bad}"
+           if pattern.search(p.read_text(errors="replace"))]
+    assert bad == [], f"files citing {name} (cite docs/ instead): {bad}"
 
 
 def test_toolbox_fast_is_read_only_by_the_budget():
