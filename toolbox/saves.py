@@ -37,8 +37,8 @@ from typing import Any
 MANIFEST = "manifest.json"
 FORMAT = 1
 
-__all__ = ["MANIFEST", "SaveError", "check_target", "load_weights", "read_json", "read_meta",
-           "verify", "write"]
+__all__ = ["MANIFEST", "SaveError", "build_agent", "check_target", "load_weights", "read_json",
+           "read_meta", "verify", "write"]
 
 
 class SaveError(ValueError):
@@ -310,3 +310,34 @@ def load_weights(path: str | os.PathLike) -> Any:
         reason = " ".join(str(exc).split())[:200]
         raise SaveError(f"{path} could not be read as torch weights ({type(exc).__name__}: "
                         f"{reason}); save the agent again") from None
+
+
+def build_agent(folder: str | os.PathLike, meta: Mapping[str, Any], make: Callable[[], Any],
+                fill: Callable[[Any, Any], None]) -> Any:
+    """Build the agent that ``agent.json`` describes and fill it from ``weights.pt``.
+
+    ``make()`` builds the agent from ``meta``; ``fill(agent, weights)`` loads the saved weights
+    into it. A failure of either is a :class:`SaveError` naming the file at fault.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> build_agent(tempfile.mkdtemp(), {"algo": "x", "runs": 1}, lambda: {}[0], None)
+    ... # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    toolbox.saves.SaveError: .../agent.json does not describe an agent this toolbox can build: 0
+    """
+    folder = Path(folder)
+    try:
+        agent = make()
+    except (TypeError, ValueError, KeyError) as exc:
+        raise SaveError(f"{folder / 'agent.json'} does not describe an agent this toolbox can "
+                        f"build: {exc}") from None
+    weights = load_weights(folder / "weights.pt")
+    try:
+        fill(agent, weights)
+    except (TypeError, ValueError, KeyError, IndexError, AttributeError) as exc:
+        raise SaveError(f"{folder / 'weights.pt'} does not fit the agent of agent.json "
+                        f"({meta['algo']}, {meta['runs']} runs): {exc}") from None
+    return agent

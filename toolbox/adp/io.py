@@ -20,7 +20,7 @@ import torch
 from toolbox.adp import make_agent, make_config, tasks
 from toolbox.adp.common import check_positive
 from toolbox.adp.noise import Noise
-from toolbox.saves import SaveError, load_weights, read_meta, write
+from toolbox.saves import build_agent, read_meta, write
 
 FAMILIES = ("hdp", "vgl")
 """Families that write saves; ``toolbox evaluate`` hands a folder to its family's CLI."""
@@ -94,20 +94,16 @@ def load(folder: str | Path) -> tuple[Any, Any, dict[str, Any]]:
     """
     folder = Path(folder)
     meta = read_meta(folder, families=("hdp",), required=REQUIRED)
-    try:
+    task = None
+
+    def make() -> Any:
+        nonlocal task
         task = tasks.make(meta["plant"], **meta["plant_options"])
         config = make_config(meta["algo"], **meta["config"])
-        agent = make_agent(meta["algo"], task, runs=meta["runs"], seed=meta["seed"],
-                           config=config)
-    except (TypeError, ValueError, KeyError) as exc:
-        raise SaveError(f"{folder / 'agent.json'} does not describe an agent this toolbox can "
-                        f"build: {exc}") from None
-    weights = load_weights(folder / "weights.pt")
-    try:
-        agent.load_state_dict(weights)
-    except (TypeError, ValueError, KeyError, IndexError) as exc:
-        raise SaveError(f"{folder / 'weights.pt'} does not fit the agent of agent.json "
-                        f"({meta['algo']}, {meta['runs']} runs): {exc}") from None
+        return make_agent(meta["algo"], task, runs=meta["runs"], seed=meta["seed"],
+                          config=config)
+
+    agent = build_agent(folder, meta, make, lambda agent, weights: agent.load_state_dict(weights))
     meta.setdefault("diverged_runs", [])
     return agent, task, meta
 

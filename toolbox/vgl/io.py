@@ -27,7 +27,7 @@ from typing import Any
 
 import torch
 
-from toolbox.saves import SaveError, load_weights, read_meta, write
+from toolbox.saves import SaveError, build_agent, read_meta, write
 from toolbox.vgl import ALGORITHMS, make_agent, make_config, tasks
 
 REQUIRED = ("algo", "plant", "rho", "config", "runs", "seed")
@@ -81,24 +81,20 @@ def load(folder: str | Path) -> tuple[Any, dict[str, Any]]:
     if meta["algo"] not in ALGORITHMS:
         raise SaveError(f"{folder / 'agent.json'}: algo {meta['algo']!r} is not a value-gradient "
                         f"algorithm; allowed: {', '.join(ALGORITHMS)}")
-    try:
+    def make() -> Any:
         task = tasks.make(meta["plant"], **({} if meta["rho"] is None else {"rho": meta["rho"]}))
         config = make_config(meta["algo"], **meta["config"])
-        agent = make_agent(meta["algo"], task, runs=meta["runs"], seed=meta["seed"],
-                           config=config)
-    except (TypeError, ValueError, KeyError) as exc:
-        raise SaveError(f"{folder / 'agent.json'} does not describe an agent this toolbox can "
-                        f"build: {exc}") from None
-    saved = load_weights(folder / "weights.pt")
-    try:
+        return make_agent(meta["algo"], task, runs=meta["runs"], seed=meta["seed"],
+                          config=config)
+
+    def fill(agent: Any, saved: Any) -> None:
         agent.load_state_dict(saved["weights"])
         active, diverged_at = saved["active"], saved["diverged_at"]
         if active.shape != agent.active.shape or diverged_at.shape != agent.diverged_at.shape:
             raise ValueError(f"divergence flags for {active.shape[0]} runs")
-    except (TypeError, ValueError, KeyError, IndexError, AttributeError) as exc:
-        raise SaveError(f"{folder / 'weights.pt'} does not fit the agent of agent.json "
-                        f"({meta['algo']}, {meta['runs']} runs): {exc}") from None
-    agent.active, agent.diverged_at = active, diverged_at
+        agent.active, agent.diverged_at = active, diverged_at
+
+    agent = build_agent(folder, meta, make, fill)
     agent.iterations_done = int(meta.get("iterations_done", 0))
-    meta.setdefault("diverged_runs", torch.nonzero(diverged_at >= 0).flatten().tolist())
+    meta.setdefault("diverged_runs", torch.nonzero(agent.diverged_at >= 0).flatten().tolist())
     return agent, meta
