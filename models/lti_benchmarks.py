@@ -54,8 +54,9 @@ def load(name: str) -> control.StateSpace | control.TransferFunction:
 
 
 def load_file(path: str) -> control.StateSpace | control.TransferFunction:
-    """Load a model file: ``.npz`` with arrays A, B, C, D (D optional), or ``.json`` with
-    ``num`` and ``den`` (highest power first; nested lists for MIMO).
+    """Load a ``.json`` model file holding ``num`` and ``den`` (highest power first; nested lists
+    for MIMO). State-space ``.npz`` files (A, B, C, D, E) are read by
+    :func:`toolbox.mor.system.from_arrays`, which also handles a descriptor ``E``.
 
     Examples
     --------
@@ -65,19 +66,11 @@ def load_file(path: str) -> control.StateSpace | control.TransferFunction:
     >>> load_file(p).poles()
     array([-2.+0.j])
     """
-    if path.endswith(".npz"):
-        with np.load(path) as d:
-            missing = [k for k in "ABC" if k not in d]
-            if missing:
-                raise ValueError(f"model file {path!r} lacks array(s) {missing}; "
-                                 "a .npz model needs A, B, C (and optionally D)")
-            A, B, C = d["A"], d["B"], d["C"]
-            D = d["D"] if "D" in d else np.zeros((C.shape[0], B.shape[1]))
-        return control.ss(A, B, C, D)
     if path.endswith(".json"):
         with open(path) as f:
             spec = json.load(f)
         if not isinstance(spec, dict) or "num" not in spec or "den" not in spec:
             raise ValueError(f"model file {path!r} must hold an object with 'num' and 'den'")
         return control.tf(spec["num"], spec["den"])
-    raise ValueError(f"model file {path!r}: use a .npz (A, B, C, D) or .json (num, den) file")
+    raise ValueError(f"model file {path!r}: load_file reads .json (num, den) files; read a .npz "
+                     "(A, B, C, D, E) with toolbox.mor.system.from_arrays")
