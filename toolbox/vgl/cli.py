@@ -24,7 +24,7 @@ import math
 from typing import Any
 
 from toolbox.adp.common import check_fraction
-from toolbox.base import Interrupted, attempt_write, emit_json
+from toolbox.base import Interrupted, NotWritten, attempt_write, emit_json
 from toolbox.vgl import ALGORITHMS, io, make_agent, make_config, tasks
 from toolbox.vgl.common import evaluate, train
 from toolbox.vgl.tasks import check_rho
@@ -147,12 +147,7 @@ def train_command(args: argparse.Namespace) -> int:
               "theta": config.net_options.get("theta", True) if config.net in _RECURRENT else None,
               "lambda": getattr(config, "lam", 0.0), "gamma": config.gamma, "rho": s["rho"],
               "seed": args.seed, **summary}
-    failure = None
-    if args.save:
-        failure = attempt_write(lambda: io.save(args.save, agent, algo=args.algo, plant=s["plant"],
-                                                rho=s["rho"], seed=args.seed, summary=summary,
-                                                overwrite=_overwrite(args)),
-                                f"--save {args.save}")
+    failure = _save(args, s, agent, summary)
     if args.json:
         emit_json(report | {"saved": None if failure or not args.save else args.save})
     else:
@@ -166,16 +161,22 @@ def train_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _save(args: argparse.Namespace, s: dict[str, Any], agent: Any,
+          summary: dict[str, Any]) -> NotWritten | None:
+    """Write ``agent`` to ``--save`` if given; the failure to report, or ``None``."""
+    if not args.save:
+        return None
+    return attempt_write(lambda: io.save(args.save, agent, algo=args.algo, plant=s["plant"],
+                                         rho=s["rho"], seed=args.seed, summary=summary,
+                                         overwrite=_overwrite(args)),
+                         f"--save {args.save}")
+
+
 def _interrupted(args: argparse.Namespace, s: dict[str, Any], agent: Any) -> int:
     """Save the partially trained agent (marked interrupted) and raise ``Interrupted``."""
     summary = {"interrupted": True, "runs": s["runs"], "iterations": s["iterations"],
                "diverged": int((agent.diverged_at >= 0).sum())}
-    failure = None
-    if args.save:
-        failure = attempt_write(lambda: io.save(args.save, agent, algo=args.algo, plant=s["plant"],
-                                                rho=s["rho"], seed=args.seed, summary=summary,
-                                                overwrite=_overwrite(args)),
-                                f"--save {args.save}")
+    failure = _save(args, s, agent, summary)
     kept = ("the partial agent was not saved (no --save)" if not args.save
             else f"the partial agent is saved in {args.save}, marked interrupted" if not failure
             else f"the partial agent was not saved: {failure}")
