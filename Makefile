@@ -17,7 +17,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	MPLBACKEND=Agg MUJOCO_GL=disable TOOLBOX_FAST=1 $(PY) -m pytest -q -n 2 tests \
-		--doctest-modules toolbox/mor toolbox/sim toolbox/mazes toolbox/planning toolbox/nets toolbox/vgl models mjcf/__init__.py
+		--doctest-modules toolbox/mor toolbox/sim toolbox/mazes toolbox/planning toolbox/nets toolbox/vgl toolbox/xp.py models mjcf/__init__.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check toolbox models tests benchmarks
