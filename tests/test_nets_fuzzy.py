@@ -235,17 +235,49 @@ def test_mlp_adapter_matches_batched_mlp():
     assert p["W1"].shape == (3, 3, 5) and p["W2"].shape == (3, 5 + 3, 1)
     x = _x(3, 4, 2).requires_grad_(True)
     ref = BatchedMLP(3, 2, 5, 1, shortcut=True, slope=0.5, init=0.3)
-    y_ref, cache = ref.forward(p, x.detach())
+    y_ref = ref.forward(p, x.detach())[0]
     y, state = net.forward(p, x)
     assert state is None
     torch.testing.assert_close(y, y_ref)
-    grads, grad_x = ref.backward(p, cache, torch.ones_like(y_ref))
-    pw = {k: v.clone().requires_grad_(True) for k, v in p.items()}
-    ya, _ = net.forward(pw, x)
-    auto = torch.autograd.grad(ya.sum(), [pw["W1"], pw["W2"], x])
-    torch.testing.assert_close(auto[0], grads["W1"])
-    torch.testing.assert_close(auto[1], grads["W2"])
-    torch.testing.assert_close(auto[2], grad_x)
+    inputs = [p["W1"].clone().requires_grad_(True), p["W2"].clone().requires_grad_(True), x]
+    assert torch.autograd.gradcheck(lambda w1, w2, z: net.forward({"W1": w1, "W2": w2}, z)[0],
+                                    inputs, eps=1e-6, atol=1e-6, rtol=1e-5)
+
+
+@pytest.mark.parametrize("name", ["fnn", "rnf", "tsrnf", "tsrnf-rules"])
+def test_one_forward_pass_for_torch_and_casadi(name):
+    """:meth:`apply` traced by CasADi on one run's symbols gives torch's batched numbers, and
+    CasADi's weight gradient matches central differences of torch's forward pass."""
+    import casadi as ca
+
+    from toolbox.xp import CASADI
+
+    net = _make(name, 2, 2, 2, **({"theta_init": 0.5} if name.startswith(("rnf", "tsrnf"))
+                                  else {}))
+    p = net.init_params()
+    x = _x(2, 3, 2)
+    state = net.forward(p, _x(2, 3, 2, seed=9), None)[1] if net.recurrent else None
+    y, s = net.forward(p, x, state)
+    flat = net.flat(p)
+    w, xs = ca.SX.sym("w", 1, flat.shape[-1]), ca.SX.sym("x", 3, 2)
+    ss = ca.SX.sym("s", 3, net.n_state) if net.recurrent else None
+    yc, sc = net.apply(CASADI, w, xs, ss)
+    loss = ca.sum1(ca.sum2(yc * ca.DM(np.arange(6.0).reshape(3, 2))))
+    fun = ca.Function("f", [w, xs] + ([ss] if net.recurrent else []),
+                      [yc, sc if net.recurrent else ca.SX(0), CASADI.gradient(loss, w)])
+    for r in range(2):
+        args = [flat[r].numpy(), x[r].numpy()] + ([state[r].numpy()] if net.recurrent else [])
+        y_c, s_c, g_c = (np.array(v) for v in fun(*args))
+        np.testing.assert_allclose(y_c, y[r].numpy(), rtol=1e-12, atol=1e-14)
+        if net.recurrent:
+            np.testing.assert_allclose(s_c, s[r].numpy(), rtol=1e-12, atol=1e-14)
+        for k in (0, flat.shape[-1] // 2, flat.shape[-1] - 1):
+            step = np.zeros(flat.shape[-1])
+            step[k] = 1e-6
+            f = [float(ca.sum1(ca.sum2(fun(args[0] + sgn * step, *args[1:])[0]
+                                       * ca.DM(np.arange(6.0).reshape(3, 2)))))
+                 for sgn in (1, -1)]
+            assert g_c[0, k] == pytest.approx((f[0] - f[1]) / 2e-6, rel=1e-5, abs=1e-7)
 
 
 def test_make_net_refuses_bad_kinds_and_options():

@@ -52,12 +52,63 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import torch
+
+from toolbox.xp import TORCH, Namespace
 
 Params = dict[str, torch.Tensor]
 
 _MAX_GRID_RULES = 4096
+
+
+def flat(params: Params, names: Sequence[str] | None = None) -> torch.Tensor:
+    """The runs' parameters as one flat weight row per run, ``(R, 1, P)``: the tensors in the
+    order ``names`` (default: dict order), each in C order (what :func:`views` reads back).
+    Differentiable.
+
+    Examples
+    --------
+    >>> flat({"a": torch.ones(2, 2, 3), "b": torch.zeros(2, 1)}).shape
+    torch.Size([2, 1, 7])
+    """
+    names = list(params) if names is None else names
+    runs = params[names[0]].shape[0]
+    return torch.cat([params[k].reshape(runs, 1, -1) for k in names], -1)
+
+
+def views(ns: Namespace, w: Any, layout: Sequence[tuple[str, tuple[int, ...]]]) -> dict[str, Any]:
+    """The named matrices of a flat weight row ``w`` ``(1, P)``: a parameter of per-run shape
+    ``(d0, ..., dk)`` comes back as the row-major ``(d0 ... d(k-1), dk)`` matrix (a vector as a
+    row ``(1, d0)``).
+
+    Examples
+    --------
+    >>> from toolbox.xp import TORCH
+    >>> v = views(TORCH, torch.arange(7.0).reshape(1, 1, 7), [("a", (2, 3)), ("b", (1,))])
+    >>> v["a"].tolist(), v["b"].tolist()
+    ([[[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]]], [[[6.0]]])
+    """
+    out, offset = {}, 0
+    for name, shape in layout:
+        size = math.prod(shape)
+        rows = 1 if len(shape) == 1 else math.prod(shape[:-1])
+        out[name] = ns.reshape(ns.cols(w, offset, offset + size), rows, shape[-1])
+        offset += size
+    return out
+
+
+def rows_like(ns: Namespace, row: Any, like: Any) -> Any:
+    """The row ``(1, n)`` repeated for every row of ``like`` ``(B, .)``: ``(B, n)``.
+
+    Examples
+    --------
+    >>> from toolbox.xp import TORCH
+    >>> rows_like(TORCH, torch.ones(1, 2), torch.zeros(3, 5)).shape
+    torch.Size([3, 2])
+    """
+    return ns.matmul(ns.ones(like, 1), row)
 
 
 class _FuzzyNet:
@@ -164,25 +215,85 @@ class _FuzzyNet:
             return None
         return torch.zeros(self.runs, batch, self.n_state, dtype=self.dtype)
 
-    def _mu_arg(self, params: Params, x: torch.Tensor,
-                state: torch.Tensor | None) -> torch.Tensor:
-        """``-(x_i + theta_ij mu_ij(t-1) - c_ij)^2 / sigma_ij^2`` as ``(R, B, n_in, M)``."""
+    # --- the forward pass, written once against an array namespace ---------------------------
+    def weight_layout(self) -> list[tuple[str, tuple[int, ...]]]:
+        """``(name, per-run shape)`` of each parameter, in the order of :meth:`init_params`: the
+        order of a run's flat weight row (each tensor in C order), see :func:`flat`.
+
+        Examples
+        --------
+        >>> TSRNF(1, 2, 1, n_sets=2).weight_layout()[:2]
+        [('c', (2, 2)), ('sigma', (2, 2))]
+        """
+        n, M, K, p = self.n_in, self.n_mf, self.n_rules, self.n_out
+        out = [("c", (n, M)), ("sigma", (n, M))]
+        if self.theta:
+            out.append(("theta", (n, M)))
+        if self.linear_consequents:
+            return out + [("a", (K, n, p)), ("b", (K, p))]
+        return out + [("omega", (K, p))]
+
+    def flat(self, params: Params) -> torch.Tensor:
+        """``params`` as the runs' flat weight rows ``(R, 1, P)`` (:meth:`weight_layout`).
+
+        Examples
+        --------
+        >>> net = RNF(2, 2, 1)
+        >>> net.flat(net.init_params()).shape
+        torch.Size([2, 1, 27])
+        """
+        return flat(params, [name for name, _ in self.weight_layout()])
+
+    def _premise(self, ns: Namespace, w: Any, x: Any, state: Any) -> tuple[Any, Any]:
+        """``arg_ij = -(x_i + theta_ij mu_ij(t-1) - c_ij)^2 / sigma_ij^2`` ``(B, n_in M)`` (column
+        ``i M + j``) and the rules' ``log w_k = sum_i arg_{i, alpha[k, i]}`` ``(B, K)``."""
+        n, M = self.n_in, self.n_mf
+        v = views(ns, w, self.weight_layout())
+        u = ns.take(x, [i for i in range(n) for _ in range(M)])
+        if self.recurrent and state is not None:
+            u = u + rows_like(ns, ns.reshape(v["theta"], 1, n * M), x) * state
+        d = (u - rows_like(ns, ns.reshape(v["c"], 1, n * M), x)) \
+            / rows_like(ns, ns.reshape(v["sigma"], 1, n * M), x)
+        arg = -d * d
+        alpha = self.alpha.tolist()
+        log_w = ns.take(arg, [alpha[k][0] for k in range(self.n_rules)])
+        for i in range(1, n):
+            log_w = log_w + ns.take(arg, [i * M + alpha[k][i] for k in range(self.n_rules)])
+        return arg, log_w
+
+    def apply(self, ns: Namespace, w: Any, x: Any, state: Any = None) -> tuple[Any, Any]:
+        """The forward pass of one flat weight row ``w`` ``(1, P)`` (:func:`flat`) on inputs
+        ``x`` ``(B, n_in)``: outputs ``(B, n_out)`` and the next state ``(B, n_in M)`` (``None``
+        if static); ``state`` ``None`` is the zero initial state. Written against ``ns``
+        (:mod:`toolbox.xp`): torch tensors with run axes, or one run's CasADi symbols.
+
+        Examples
+        --------
+        >>> import casadi as ca
+        >>> from toolbox.xp import CASADI
+        >>> net = TSRNF(1, 2, 1, n_sets=2)
+        >>> w = ca.SX.sym("w", 1, sum(math.prod(s) for _, s in net.weight_layout()))
+        >>> net.apply(CASADI, w, ca.SX.sym("x", 1, 2))[0].shape
+        (1, 1)
+        """
+        arg, log_w = self._premise(ns, w, x, state)
+        v = views(ns, w, self.weight_layout())
+        firing = ns.softmax(log_w) if self.normalized else ns.exp(log_w)
+        n, K = self.n_in, self.n_rules
+        if self.linear_consequents:
+            # y_j = sum_k wbar_k (x . a_kj + b_kj): the products wbar_k x_i, column k n + i
+            pairs = ns.take(firing, [k for k in range(K) for _ in range(n)]) \
+                * ns.take(x, [i for _ in range(K) for i in range(n)])
+            y = ns.matmul(pairs, ns.reshape(v["a"], K * n, self.n_out)) \
+                + ns.matmul(firing, v["b"])
+        else:
+            y = ns.matmul(firing, v["omega"])
+        return y, (ns.exp(arg) if self.recurrent else None)
+
+    def _check_x(self, x: torch.Tensor) -> None:
         if x.dim() != 3 or x.shape[0] != self.runs or x.shape[2] != self.n_in:
             raise ValueError(f"x of shape {tuple(x.shape)} is not allowed; it must be "
                              f"(runs={self.runs}, batch, n_in={self.n_in})")
-        u = x[..., None]
-        if self.recurrent:
-            if state is None:
-                state = self.initial_state(x.shape[1])
-            prev = state.reshape(self.runs, x.shape[1], self.n_in, self.n_mf)
-            u = u + params["theta"][:, None] * prev
-        d = (u - params["c"][:, None]) / params["sigma"][:, None]
-        return -d * d
-
-    def _log_firing(self, log_mu: torch.Tensor) -> torch.Tensor:
-        """``log w_k = sum_i log mu_{i, alpha[k, i]}`` as ``(R, B, K)``."""
-        picked = log_mu[:, :, torch.arange(self.n_in)[None, :], self.alpha]  # (R, B, K, n_in)
-        return picked.sum(-1)
 
     def rule_strengths(self, params: Params, x: torch.Tensor, state: torch.Tensor | None = None,
                        normalized: bool | None = None) -> torch.Tensor:
@@ -195,29 +306,21 @@ class _FuzzyNet:
         state : previous memberships (recurrent networks; ``None``: the initial state).
         normalized : ``wbar`` (``True``) or ``w`` (``False``); default: what the output layer uses.
         """
-        log_w = self._log_firing(self._mu_arg(params, x, state))
+        self._check_x(x)
+        log_w = self._premise(TORCH, self.flat(params), x, state)[1]
         norm = self.normalized if normalized is None else normalized
         return torch.softmax(log_w, dim=-1) if norm else torch.exp(log_w)
 
     def forward(self, params: Params, x: torch.Tensor,
                 state: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """Outputs ``(R, B, n_out)`` for inputs ``(R, B, n_in)``, and the next state (or ``None``).
+        """Outputs ``(R, B, n_out)`` for inputs ``(R, B, n_in)``, and the next state (or ``None``):
+        :meth:`apply` on torch.
 
         ``state`` is the previous memberships ``(R, B, n_in * M)`` of a recurrent network
         (``None``: :meth:`initial_state`); a static network ignores it and returns ``None``.
         """
-        arg = self._mu_arg(params, x, state)
-        log_w = self._log_firing(arg)
-        if self.linear_consequents:
-            wbar = torch.softmax(log_w, dim=-1) if self.normalized else torch.exp(log_w)
-            rule_out = torch.einsum("rbi,rkip->rbkp", x, params["a"]) + params["b"][:, None]
-            y = (wbar[..., None] * rule_out).sum(2)
-        else:
-            w = torch.softmax(log_w, dim=-1) if self.normalized else torch.exp(log_w)
-            y = torch.bmm(w, params["omega"])
-        new_state = torch.exp(arg).reshape(self.runs, x.shape[1], self.n_state) \
-            if self.recurrent else None
-        return y, new_state
+        self._check_x(x)
+        return self.apply(TORCH, self.flat(params), x, state)
 
     def memberships(self, params: Params, grid: torch.Tensor) -> torch.Tensor:
         """Membership values on a grid, without recurrent feedback: ``(R, n_in, M, G)``.
