@@ -27,8 +27,12 @@ closed here:
 
 from __future__ import annotations
 
+import logging
 import numbers
 import warnings
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any
 
 import control
 import numpy as np
@@ -38,9 +42,11 @@ import scipy.sparse
 import scipy.sparse.linalg
 import slycot
 
+from toolbox.mor import large
 from toolbox.mor.system import as_statespace, check_order, is_discrete
 
-__all__ = ["balanced_truncation", "hankel_norm", "irka", "singular_perturbation"]
+__all__ = ["PYMOR_MIN_N", "BaselineInfo", "balanced_truncation", "hankel_norm", "irka",
+           "reduce_baseline", "singular_perturbation"]
 
 System = control.StateSpace | control.TransferFunction
 Realisation = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
@@ -128,15 +134,16 @@ def _bt_stable(part: Realisation, order: int, dico: str) -> Realisation:
     return ar[:nr, :nr], br[:nr], cr[:, :nr], d
 
 
-def _spa_stable(part: Realisation, order: int, dico: str) -> Realisation:
+def _spa_stable(part: Realisation, order: int, dico: str, with_hsv: bool = False):
     a, b, c, d = part
     n, m, p = a.shape[0], b.shape[1], c.shape[0]
     # Balancing-free "N": see the module docstring.
-    nr, ar, br, cr, dr, _, _ = slycot.ab09nd(
+    nr, ar, br, cr, dr, _, hsv = slycot.ab09nd(
         dico, "N", "N", n, m, p, a, b, c, d,
         alpha=0.0 if dico == "C" else 1.0, nr=order, tol1=0.0, tol2=0.0,
     )
-    return ar[:nr, :nr], br[:nr], cr[:, :nr], dr
+    out = ar[:nr, :nr], br[:nr], cr[:, :nr], dr
+    return (out, hsv) if with_hsv else out
 
 
 def balanced_truncation(sys: System, order: int) -> control.StateSpace:
@@ -509,3 +516,294 @@ def _irka_stable(
             RuntimeWarning, stacklevel=4,
         )
     return ar, br, cr
+
+
+# pyMOR: low-rank Gramians for large sparse and descriptor models ------------------------------
+
+#: Above this many states a stable model's ``bt``, ``spa`` and ``irka`` run on pyMOR (low-rank
+#: ADI Gramians, sparse LU); at or below it slycot's dense routines. Measured on the 1-D heat
+#: equation (``docs/mor.md``, "Large and sparse models"): at 500 states slycot 0.8 s against
+#: pyMOR's 1.9 s, at 1000 states 7.1 s against 0.15 s.
+PYMOR_MIN_N = large.DENSE_MAX
+
+
+@dataclass
+class BaselineInfo:
+    """How a baseline model was computed.
+
+    Attributes
+    ----------
+    engine : str
+        ``"slycot"`` (dense SLICOT routines), ``"pymor"`` (low-rank Gramians or pyMOR's IRKA
+        on the sparse or descriptor model) or ``"toolbox"`` (the Hankel-norm construction).
+    error_bound : float or None
+        A priori H-infinity bound of BT and SPA, ``2 sum_{k>r} sigma_k`` over the stable
+        part's Hankel singular values (on pyMOR, over those of the low-rank Gramians: an
+        estimate, exact when the ADI iteration converged). None for ``hankel`` and ``irka``.
+    hsv : np.ndarray or None
+        The Hankel singular values the bound was summed over.
+    warnings : list of str
+        Messages of the solvers (ADI or IRKA not converged).
+    """
+
+    engine: str
+    error_bound: float | None = None
+    hsv: np.ndarray | None = None
+    warnings: list[str] = field(default_factory=list)
+
+
+class _Collect(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.messages: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.messages.append(record.getMessage())
+
+
+@contextmanager
+def _pymor_quiet():
+    """pyMOR's INFO log off for the call; its warnings collected (restored afterwards)."""
+    logger = logging.getLogger("pymor")
+    handler, level = _Collect(), logger.level
+    propagate = logger.propagate
+    saved = [(h, h.level) for h in logger.handlers]
+    for h, _ in saved:
+        h.setLevel(logging.CRITICAL)
+    logger.addHandler(handler)
+    logger.setLevel(logging.WARNING)
+    logger.propagate = False
+    try:
+        yield handler.messages
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(level)
+        logger.propagate = propagate
+        for h, lev in saved:
+            h.setLevel(lev)
+
+
+def _bound(hsv: np.ndarray, order: int) -> float:
+    return float(2.0 * np.sum(hsv[order:]))
+
+
+def _lti(a: Any, b: Any, c: Any, d: Any = None, e: Any = None) -> Any:
+    """A pyMOR LTIModel whose Lyapunov equations are solved by low-rank ADI at any size."""
+    from pymor.models.iosys import LTIModel
+    from pymor.solvers.matrix_equations.adi import ADILyapunovSolver
+    from pymor.solvers.matrix_equations.default import MatrixEquationSolvers
+
+    return LTIModel.from_matrices(a, b, c, d, e, matrix_equation_solvers=MatrixEquationSolvers(
+        lyapunov_lr=ADILyapunovSolver()))
+
+
+def _sparse_if_sparse(a: np.ndarray) -> Any:
+    return scipy.sparse.csc_array(a) if np.count_nonzero(a) <= _SPARSE_DENSITY * a.size else a
+
+
+def _with_adi(lti: Any) -> Any:
+    mats = lti.to_abcde_matrices()
+    return _lti(*mats)
+
+
+def _pymor_bt(lti: Any, order: int, spa: bool) -> tuple[Any, np.ndarray]:
+    """Balanced truncation on low-rank Gramians; SPA as BT to the factors' numerical rank,
+    then dense singular perturbation (SLICOT ``AB09ND``) of that balanced model."""
+    from pymor.reductors.bt import BTReductor
+
+    reductor = BTReductor(lti)
+    hsv = lti.hsv()
+    rank = int(np.sum(hsv > hsv[0] * np.finfo(float).eps * lti.order))
+    if order >= rank:
+        raise ValueError(f"order must be below the numerical rank {rank} of the low-rank "
+                         f"Gramians of this model for bt/spa, got {order}")
+    if not spa:
+        return lti_statespace(reductor.reduce(order, projection="bfsr")), hsv
+    balanced = lti_statespace(reductor.reduce(min(rank, lti.order - 1), projection="sr"))
+    part = tuple(np.asarray(getattr(balanced, k), float) for k in "ABCD")
+    return control.ss(*_spa_stable(part, order, "C")), hsv
+
+
+def lti_statespace(lti: Any) -> control.StateSpace:
+    """The dense ``control.StateSpace`` of a (reduced) pyMOR model."""
+    return large.lti_to_statespace(lti)
+
+
+def _irka_start(lti: Any, order: int, rng: np.random.Generator) -> dict:
+    """Mirrored poles of smallest magnitude (``eigs`` of ``A^-1 E``) as initial shifts, with
+    unit (SISO) or seeded standard-normal (MIMO) tangential directions."""
+    a, _, _, _, e = lti.to_abcde_matrices()
+    n = a.shape[0]
+    lu = scipy.sparse.linalg.splu(scipy.sparse.csc_matrix(a))
+    e_op = (lambda x: x) if e is None else (lambda x: e @ x)
+    op = scipy.sparse.linalg.LinearOperator((n, n), matvec=lambda x: lu.solve(e_op(x)),
+                                            dtype=float)
+    k = min(order, n - 2)
+    mu = scipy.sparse.linalg.eigs(op, k=k, which="LM", return_eigenvectors=False,
+                                  v0=rng.standard_normal(n), maxiter=50 * n)
+    poles = 1.0 / mu
+    if order > k:
+        poles = np.concatenate([poles, poles[: order - k].real * 2])
+    sigma = np.abs(poles.real) - 1j * poles.imag
+    sigma = _conjugate_closed(sigma)
+    m, p = lti.dim_input, lti.dim_output
+    bdir = np.ones((order, 1)) if m == 1 else rng.standard_normal((order, m))
+    cdir = np.ones((order, 1)) if p == 1 else rng.standard_normal((order, p))
+    for i in range(1, order):
+        if sigma[i].imag != 0 and np.isclose(sigma[i], np.conj(sigma[i - 1])):
+            bdir[i], cdir[i] = bdir[i - 1], cdir[i - 1]
+    return {"sigma": sigma, "b": bdir.astype(complex), "c": cdir.astype(complex)}
+
+
+def _conjugate_closed(sigma: np.ndarray) -> np.ndarray:
+    """Each complex shift followed by its conjugate; an unpaired last one made real."""
+    out: list[complex] = []
+    for s in sorted(sigma, key=lambda z: (abs(z), -z.imag)):
+        if len(out) == sigma.size:
+            break
+        if abs(s.imag) <= 1e-12 * abs(s):
+            out.append(complex(s.real))
+        elif s.imag > 0:
+            if len(out) + 2 <= sigma.size:
+                out += [s, np.conj(s)]
+            else:
+                out.append(complex(abs(s)))
+    while len(out) < sigma.size:
+        out.append(complex(abs(out[-1]) * 2 if out else 1.0))
+    return np.array(out[: sigma.size])
+
+
+def _pymor_irka(lti: Any, start: Any, tol: float, maxiter: int) -> tuple[Any, list[str]]:
+    from pymor.reductors.h2 import IRKAReductor
+
+    reductor = IRKAReductor(lti)
+    rom = reductor.reduce(start, tol=tol, maxit=maxiter, conv_crit="sigma")
+    msgs = []
+    if reductor.conv_crit[-1] >= tol:
+        msgs.append(f"irka did not converge in {maxiter} iterations (last relative change of "
+                    f"the shifts {reductor.conv_crit[-1]:.2e} > tol={tol:.1e}); returning the "
+                    "last iterate")
+    return rom, msgs
+
+
+def reduce_baseline(sys: Any, order: int, method: str, *, tol: float = 1e-8,
+                    maxiter: int = 200, seed: int = 0) -> tuple[control.StateSpace, BaselineInfo]:
+    """A baseline model with :class:`BaselineInfo` (engine, a priori error bound), choosing
+    the engine by size.
+
+    A pyMOR ``LTIModel`` (a large sparse or descriptor model from
+    :func:`toolbox.mor.large.as_system`) is reduced by pyMOR: ``bt`` and ``spa`` on low-rank
+    ADI Gramians (SPA: BT to the Gramians' numerical rank, then SLICOT's dense singular
+    perturbation of that balanced model), ``irka`` by pyMOR's ``IRKAReductor`` started from
+    the mirrored poles of smallest magnitude. Such a model must be asymptotically stable
+    (the low-rank Gramians assume it). A ``control.StateSpace`` of more than
+    :data:`PYMOR_MIN_N` states without unstable poles takes the same pyMOR path (``A`` kept
+    sparse when at most 5 % of it is nonzero); smaller ones, or any with unstable poles, the
+    dense slycot routines of :func:`balanced_truncation` and :func:`singular_perturbation`.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or pymor.models.iosys.LTIModel
+    order : int
+        Reduced order.
+    method : {"bt", "spa", "hankel", "irka"}
+        ``hankel`` is dense only.
+    tol, maxiter, seed
+        IRKA's options (see :func:`irka`).
+
+    Returns
+    -------
+    control.StateSpace, BaselineInfo
+
+    Examples
+    --------
+    >>> import scipy.sparse as sps, numpy as np
+    >>> from toolbox.mor.large import as_lti
+    >>> n = 400
+    >>> a = sps.diags([np.ones(n - 1), -2.0 * np.ones(n), np.ones(n - 1)], [-1, 0, 1]) * n * n
+    >>> lti = as_lti((a, np.eye(n, 1) * n, np.eye(1, n, n // 2)))
+    >>> red, info = reduce_baseline(lti, 6, "bt")
+    >>> red.nstates, info.engine, bool(info.error_bound < 1e-3 * info.hsv[0])
+    (6, 'pymor', True)
+    """
+    if large.is_matrix_input(sys):
+        lti = sys
+        order = check_order(order, lti.order)
+    else:
+        ss, order = _prepare(sys, order)
+        big = (ss.nstates > PYMOR_MIN_N and method in ("bt", "spa", "irka")
+               and not is_discrete(ss))
+        if big and np.all(_stable_mask(np.linalg.eigvals(ss.A), False,
+                                       float(np.linalg.norm(ss.A, 1)))):
+            lti = _lti(_sparse_if_sparse(np.asarray(ss.A, float)), np.asarray(ss.B, float),
+                       np.asarray(ss.C, float), np.asarray(ss.D, float))
+        else:
+            return _dense_baseline(ss, order, method, tol=tol, maxiter=maxiter, seed=seed)
+    if method not in ("bt", "spa", "irka"):
+        raise ValueError(f"method={method!r} needs a dense model of at most "
+                         f"{large.DENSE_MAX} states; for a large sparse or descriptor model "
+                         "the allowed methods are 'bt', 'spa' and 'irka'")
+    lti = _with_adi(lti)
+    with _pymor_quiet() as log:
+        if method == "irka":
+            rng = np.random.default_rng(seed)
+            rom, msgs = _pymor_irka(lti, _irka_start(lti, order, rng), tol, int(maxiter))
+            red, hsv = lti_statespace(rom), None
+        else:
+            red, hsv = _pymor_bt(lti, order, spa=method == "spa")
+            msgs = []
+    info = BaselineInfo(engine="pymor", hsv=hsv,
+                        error_bound=None if hsv is None else _bound(hsv, order),
+                        warnings=msgs + [m for m in log if "tolerance was not achieved" in m])
+    for msg in info.warnings:
+        warnings.warn(msg, RuntimeWarning, stacklevel=2)
+    return red, info
+
+
+def _dense_baseline(ss: control.StateSpace, order: int, method: str, **irka_options: Any
+                    ) -> tuple[control.StateSpace, BaselineInfo]:
+    """The slycot path with the stable part's Hankel singular values kept for the bound."""
+    if method == "hankel":
+        return hankel_norm(ss, order), BaselineInfo(engine="toolbox")
+    if method == "irka":
+        return irka(ss, order, **irka_options), BaselineInfo(engine="pymor")
+    kept: dict = {}
+
+    def reduce_stable(part: Realisation, order_s: int, dico: str) -> Realisation:
+        a, b, c, d = part
+        n, m, p = a.shape[0], b.shape[1], c.shape[0]
+        if method == "bt":
+            nr, ar, br, cr, hsv = slycot.ab09ad(dico, "B", "N", n, m, p, a, b, c, nr=order_s,
+                                                tol=0.0)
+            out = ar[:nr, :nr], br[:nr], cr[:, :nr], d
+        else:
+            out, hsv = _spa_stable(part, order_s, dico, with_hsv=True)
+        kept.update(hsv=np.asarray(hsv), order=order_s)
+        return out
+
+    name = "balanced_truncation" if method == "bt" else "singular_perturbation"
+    red = _reduce_split(ss, order, name, reduce_stable)
+    hsv = kept.get("hsv", np.zeros(0))
+    return red, BaselineInfo(engine="slycot", hsv=hsv,
+                             error_bound=_bound(hsv, kept.get("order", order)))
+
+
+def _irka_pymor_stable(a, b, c, order, tol, maxiter, rng, variant="rom"):
+    ar = _bt_stable((a, b, c, np.zeros((c.shape[0], b.shape[1]))), order, "C")
+    lti = _lti(_sparse_if_sparse(a) if a.shape[0] >= _SPARSE_MIN_N else a, b, c)
+    if variant == "rom":
+        start = _lti(*ar[:3])
+    else:
+        sigma = -np.linalg.eigvals(ar[0])
+        m, p = b.shape[1], c.shape[0]
+        start = {"sigma": sigma, "b": (np.ones((sigma.size, 1)) if m == 1 else rng.standard_normal((sigma.size, m))).astype(complex),
+                 "c": (np.ones((sigma.size, 1)) if p == 1 else rng.standard_normal((sigma.size, p))).astype(complex)}
+    with _pymor_quiet():
+        rom, msgs = _pymor_irka(lti, start, tol, maxiter)
+    for msg in msgs:
+        warnings.warn(msg, RuntimeWarning, stacklevel=4)
+    red = lti_statespace(rom)
+    if np.any(np.linalg.eigvals(red.A).real >= 0.0):
+        warnings.warn("irka returned an unstable reduced model (a reduced pole has Re >= 0)",
+                      RuntimeWarning, stacklevel=4)
+    return np.asarray(red.A), np.asarray(red.B), np.asarray(red.C)

@@ -6,43 +6,36 @@ import argparse
 import os
 import time
 
-import control
 import numpy as np
 
-from toolbox.mor import metrics
+from toolbox.mor import large, metrics
 from toolbox.mor.centres import CENTRES
 from toolbox.mor.compare import ROWS, as_dicts, compare, table
 from toolbox.mor.numerators import GA_INITS, NUMERATORS
 from toolbox.mor.reduce import ALIASES, METHODS, reduce_model
-from toolbox.mor.system import as_statespace, from_arrays
+from toolbox.mor.system import as_statespace
 from toolbox.mor.timedomain import step_mse
 
 
-def load_model(name: str) -> control.StateSpace | control.TransferFunction:
-    """A named benchmark (``building``, ``g8``, ``g10``) or a ``.npz``/``.json`` file.
+def load_model(name: str):
+    """A named benchmark (``building``, ``g8``, ``g10``) or a ``.mat``/``.npz``/``.json`` file.
 
-    A ``.npz`` holds A, B, C (D optional, and E for a descriptor model ``E x' = A x + B u``
-    with invertible E; see :func:`toolbox.mor.system.from_arrays`).
+    A ``.mat`` or ``.npz`` holds A, B, C (D optional, and E for a descriptor model
+    ``E x' = A x + B u`` with invertible E), dense or sparse, read by
+    :func:`toolbox.mor.large.as_system`: a dense ``control.StateSpace`` up to
+    ``large.DENSE_MAX`` states, a pyMOR ``LTIModel`` (sparse, descriptor kept) above.
     """
     from toolbox.models import lti_benchmarks
 
-    if name.endswith((".npz", ".json")):
+    if name.endswith((".mat", ".npz")):
+        return large.as_system(name, name=f"MODEL file {name!r}")
+    if name.endswith(".json"):
         if not os.path.exists(name):
             raise FileNotFoundError(f"MODEL file {name!r} does not exist")
-        if name.endswith(".npz"):
-            with np.load(name) as d:
-                missing = [k for k in "ABC" if k not in d]
-                if missing:
-                    raise ValueError(f"model file {name!r} lacks array(s) {missing}; a .npz "
-                                     "model needs A, B, C (and optionally D, E)")
-                arrays = {k: d[k] for k in "ABCDE" if k in d}
-            stem = os.path.splitext(os.path.basename(name))[0]
-            ss = from_arrays(**arrays, name=f"MODEL file {name!r}")
-            return control.ss(ss.A, ss.B, ss.C, ss.D, name=stem)
         return lti_benchmarks.load_file(name)
     if name not in lti_benchmarks.NAMES:
-        raise ValueError(f"MODEL must be one of {lti_benchmarks.NAMES} or a .npz/.json file, "
-                         f"got {name!r}")
+        raise ValueError(f"MODEL must be one of {lti_benchmarks.NAMES} or a .mat/.npz/.json "
+                         f"file, got {name!r}")
     return lti_benchmarks.load(name)
 
 
@@ -80,6 +73,8 @@ def _grid(args) -> np.ndarray | None:
 
 def _reduce(args) -> int:
     sys = load_model(args.model)
+    if large.is_matrix_input(sys):
+        return _reduce_large(args, sys)
     ss = as_statespace(sys, "MODEL")
     ss.name = str(sys.name).split("$")[0]
     method = ALIASES.get(args.method, args.method)
@@ -142,6 +137,32 @@ def _reduce(args) -> int:
     return 0
 
 
+def _reduce_large(args, lti) -> int:
+    """A large sparse or descriptor model: pyMOR's baselines, errors from the bound only."""
+    method = ALIASES.get(args.method, args.method)
+    _refuse_unused(args, method)
+    t0 = time.perf_counter()
+    red, info = reduce_model(lti, args.order, method=method, full_output=True,
+                             **({"seed": args.seed} if method == "irka" else {}))
+    wall = time.perf_counter() - t0
+    out = {"model": args.model, "states": lti.order, "order": red.nstates, "method": method,
+           "engine": info.engine, "error_bound": info.error_bound, "name": red.name,
+           "poles": [[p.real, p.imag] for p in red.poles()],
+           "A": red.A, "B": red.B, "C": red.C, "D": red.D, "stable": metrics.is_stable(red),
+           "warnings": info.warnings, "wall_s": wall}
+    if args.json:
+        from toolbox.base import emit_json
+
+        emit_json(out)
+        return 0
+    bound = "none" if info.error_bound is None else format(info.error_bound, ".4e")
+    print(f"{args.model}: {lti.order} states -> {red.nstates} states ({red.name}) with "
+          f"{method} on {info.engine}")
+    print(f"  a priori H-inf error bound {bound}   stable {out['stable']}   {wall:.2f} s")
+    print(f"  poles ({red.nstates}): " + ", ".join(f"{p:.4g}" for p in red.poles()))
+    return 0
+
+
 def _refuse_unused(args, method: str) -> None:
     """Options that would have no effect with this method or numerator are refused."""
     clustering = method in ("hcpe", "euclid")
@@ -183,8 +204,8 @@ def _compare(args) -> int:
 
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", metavar="MODEL",
-                   help="building, g8, g10, or a .npz (A, B, C, optional D and invertible "
-                        "descriptor E) / .json (num, den) file")
+                   help="building, g8, g10, or a .mat/.npz (A, B, C, optional D and "
+                        "invertible descriptor E; dense or sparse) / .json (num, den) file")
     p.add_argument("--center", choices=CENTRES, default=None,
                    help="cluster-centre rule of the clustering methods (default: improved)")
     p.add_argument("--seed", type=int, default=0,

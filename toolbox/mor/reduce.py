@@ -12,7 +12,7 @@ from typing import Any
 import control
 import numpy as np
 
-from toolbox.mor import baselines
+from toolbox.mor import baselines, large
 from toolbox.mor import numerators as nums
 from toolbox.mor.hcpe import HCPEResult, hcpe
 from toolbox.mor.refine import refine_best
@@ -75,6 +75,11 @@ class ReductionInfo:
         error of the zero model). Clustering methods only.
     warnings : list of str
         The :class:`ReductionQualityWarning` messages issued for this model.
+    engine : str or None
+        Baselines: ``"slycot"`` (dense), ``"pymor"`` (low-rank Gramians, pyMOR's IRKA) or
+        ``"toolbox"`` (Hankel norm); see :func:`toolbox.mor.baselines.reduce_baseline`.
+    error_bound : float or None
+        BT and SPA: the a priori H-infinity error bound ``2 sum_{k>r} sigma_k``.
     """
 
     method: str
@@ -90,6 +95,8 @@ class ReductionInfo:
     step_mse: float | None = None
     rel_step_mse: float | None = None
     warnings: list[str] = field(default_factory=list)
+    engine: str | None = None
+    error_bound: float | None = None
 
 
 def reduce_model(sys: control.TransferFunction | control.StateSpace,
@@ -174,6 +181,10 @@ def reduce_model(sys: control.TransferFunction | control.StateSpace,
         raise ValueError(f"numerator={numerator!r} applies to the clustering methods "
                          f"{CLUSTERING} only, not to method={method!r}")
     _check_counts(options, method)
+    if large.is_matrix_input(sys):
+        sys = large.as_system(sys)
+        if not isinstance(sys, control.StateSpace):
+            return _reduce_large(sys, order, method, full_output, options)
     ss = as_statespace(sys)
     several = isinstance(order, (list, tuple, np.ndarray))
     if several:
@@ -187,21 +198,44 @@ def reduce_model(sys: control.TransferFunction | control.StateSpace,
         if method == "irka" and is_discrete(ss):
             raise ValueError("sys is discrete-time; method='irka' is continuous-time only "
                              "(use 'bt', 'spa' or 'hankel' for discrete models)")
-        fn = {"bt": baselines.balanced_truncation, "spa": baselines.singular_perturbation,
-              "hankel": baselines.hankel_norm, "irka": baselines.irka}[method]
         kept = np.linalg.eigvals(ss.A)
         kept = kept[kept_mask(kept)] if not is_discrete(ss) else kept[np.abs(kept) >= 1]
         out = []
         for r in orders:
-            red = fn(ss, r, **options)
-            out.append((red, ReductionInfo(method=method, numerator=None,
-                                           order=red.nstates, kept_poles=kept)))
+            red, binfo = baselines.reduce_baseline(ss, r, method, **options)
+            out.append((red, ReductionInfo(method=method, numerator=None, order=red.nstates,
+                                           kept_poles=kept, engine=binfo.engine,
+                                           error_bound=binfo.error_bound)))
     else:
         out = _cluster(ss, orders, method, numerator, **options)
     out = [(_like(red, sys, _tag(method, numerator, options), info.order), info)
            for red, info in out]
     if not full_output:
         out = [red for red, _ in out]
+    return out if several else out[0]
+
+
+def _reduce_large(lti: Any, order: int | Sequence[int], method: str, full_output: bool,
+                  options: dict):
+    """A large sparse or descriptor model (a pyMOR ``LTIModel``): the pyMOR baselines."""
+    if method not in ("bt", "spa", "irka"):
+        raise ValueError(f"method={method!r} needs a dense model of at most {large.DENSE_MAX} "
+                         "states; for a larger sparse or descriptor model the allowed methods "
+                         "are 'bt', 'spa' and 'irka'")
+    several = isinstance(order, (list, tuple, np.ndarray))
+    orders = [check_order(o, lti.order) for o in (np.ravel(order).tolist() if several
+                                                  else [order])]
+    if not orders:
+        raise ValueError("order: an empty list; give an int or a non-empty list of ints")
+    base = "" if lti.name in (None, "LTIModel") else str(lti.name)
+    out = []
+    for r in orders:
+        red, binfo = baselines.reduce_baseline(lti, r, method, **options)
+        red.name = f"{base}_{method}_r{r}" if base else f"{method}_r{r}"
+        info = ReductionInfo(method=method, numerator=None, order=red.nstates,
+                             engine=binfo.engine, error_bound=binfo.error_bound,
+                             warnings=list(binfo.warnings))
+        out.append((red, info) if full_output else red)
     return out if several else out[0]
 
 
