@@ -77,3 +77,12 @@ def test_jtimes_is_the_transposed_jacobian_product(data):
 def test_namespace_picks_by_type():
     assert namespace(ca.SX.sym("a")) is CASADI
     assert namespace(torch.zeros(1)) is TORCH
+
+
+def test_const_is_the_same_matrix_in_both():
+    a = np.array([[1.0, 2.0], [3.0, 4.0]])
+    x = np.array([[0.5, -1.0]])
+    t = TORCH.matmul(torch.tensor(x), TORCH.const(a)).numpy()
+    c = np.array(ca.evalf(CASADI.matmul(ca.DM(x), CASADI.const(a))))
+    np.testing.assert_array_equal(t, x @ a)
+    np.testing.assert_array_equal(c, x @ a)

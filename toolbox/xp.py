@@ -159,6 +159,10 @@ class Namespace:
         """``a^-1 b`` for square ``a`` over the last two axes."""
         raise NotImplementedError
 
+    def const(self, a: Any) -> Any:
+        """A float64 numpy array (or a number) as a constant of this namespace (no run axes)."""
+        raise NotImplementedError
+
     # differentiation -----------------------------------------------------------------------
     def gradient(self, y: Any, w: Any) -> Any:
         """``d y / d w`` for a per-run scalar ``y`` ``(1, 1)``; the result has ``w``'s shape.
@@ -247,6 +251,9 @@ class TorchNamespace(Namespace):
     def solve(self, a: Any, b: Any) -> Any:
         return self._torch.linalg.solve(a, b)
 
+    def const(self, a: Any) -> Any:
+        return self._torch.as_tensor(a, dtype=self._torch.float64)
+
     def gradient(self, y: Any, w: Any) -> Any:
         return self._torch.autograd.grad(y.sum(), w, create_graph=True, retain_graph=True)[0]
 
@@ -310,6 +317,9 @@ class CasadiNamespace(Namespace):
 
     def solve(self, a: Any, b: Any) -> Any:
         return ca.solve(a, b)
+
+    def const(self, a: Any) -> Any:
+        return ca.DM(a)
 
     def gradient(self, y: Any, w: Any) -> Any:
         g = ca.gradient(y, ca.vec(w))
