@@ -123,7 +123,7 @@ def test_random_stable_systems_reduce_to_stable_models():
 
 @pytest.mark.parametrize("order", [2, 6, 10])
 def test_ls_refine_with_feedthrough_beats_every_baseline(building, building_ls, order):
-    """Issue claim 2, at three orders (all of 2..12 in benchmarks/mor_quality.py)."""
+    """Issue claim 2, at three orders (`toolbox demo` sweeps all of 2..12: reports/demo.md)."""
     model, info = reduce_model(building, order, numerator="ls", refine=True, feedthrough=True,
                                t=T_BUILDING, full_output=True)
     before, after = info.refine_mse
