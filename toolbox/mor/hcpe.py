@@ -611,8 +611,10 @@ def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "imp
 
     Parameters
     ----------
-    sys : control.StateSpace or control.TransferFunction
-        Continuous-time model (a transfer function is realised in state space first).
+    sys : control.StateSpace or control.TransferFunction or PreparedSystem
+        Continuous-time model (a transfer function is realised in state space first), or a
+        system prepared already (:func:`toolbox.mor.dominant.prepare_large` for a large
+        sparse model; ``t`` and ``stabilize`` are then its own).
     numerator : {"pade", "ls", "ga"}
         Numerator used to score candidates. ``"ga"`` scores with Pade; run the GA on a
         chosen level with :meth:`HCPEResult.ga`.
@@ -656,7 +658,8 @@ def hcpe(sys: control.StateSpace, *, numerator: str = "pade", center: str = "imp
     if feedthrough and numerator != "ls":
         raise ValueError("feedthrough=True needs numerator='ls' (Pade and GA keep the "
                          "original feedthrough)")
-    prep = prepare(as_statespace(sys), t=t, stabilize_with=stabilize)
+    prep = sys if isinstance(sys, PreparedSystem) else \
+        prepare(as_statespace(sys), t=t, stabilize_with=stabilize)
     units = prep.units
     n_units = units.size
     groups, pre = _prestage(units, max(PRESTAGE_UNITS, max_units), center) \
