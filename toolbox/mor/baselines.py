@@ -23,6 +23,9 @@ closed here:
   unstable and are kept.
 - slycot 0.7.1 does not wrap SLICOT ``AB09CD``, so the optimal Hankel-norm
   approximation is Glover's all-pass construction written out here.
+- IRKA falls back on pyMOR's ``IRKAReductor`` where its own iteration fails; large sparse or descriptor models (pyMOR ``LTIModel``,
+  see :mod:`toolbox.mor.large`) and stable models above :data:`PYMOR_MIN_N` states get BT
+  and SPA on pyMOR's low-rank ADI Gramians (:func:`reduce_baseline`).
 """
 
 from __future__ import annotations
@@ -57,7 +60,7 @@ Realisation = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 _BOUNDARY_TOL = float(np.sqrt(np.finfo(float).eps))
 # Hankel singular values closer than this (relative) count as one multiple value.
 _MULTIPLICITY_RTOL = 1e-8
-# IRKA uses sparse LU when A has at most this fraction of nonzeros (and n >= _SPARSE_MIN_N).
+# pyMOR keeps A sparse when it has at most this fraction of nonzeros (IRKA: and n >= _SPARSE_MIN_N).
 _SPARSE_DENSITY = 0.05
 _SPARSE_MIN_N = 200
 
@@ -398,23 +401,31 @@ def irka(
 ) -> control.StateSpace:
     """Iterative rational Krylov algorithm: a locally H2-optimal reduced model.
 
-    Gugercin, Antoulas & Beattie (2008), tangential (MIMO) version with real
-    bases: each conjugate shift pair contributes the real and imaginary parts
-    of one solve; the bases are orthonormalised (QR).  The fixed point meets
-    the H2 optimality conditions ``G(-l_i) b_i = G_r(-l_i) b_i``,
-    ``c_i' G(-l_i) = c_i' G_r(-l_i)`` and ``c_i' G'(-l_i) b_i = c_i' G_r'(-l_i) b_i``
-    at the reduced poles ``l_i``.
+    Gugercin, Antoulas & Beattie (2008), tangential (MIMO) version with real bases: each
+    conjugate shift pair contributes the real and imaginary parts of one solve; the bases are
+    orthonormalised (QR). The fixed point meets the H2 optimality conditions
+    ``G(-l_i) b_i = G_r(-l_i) b_i``, ``c_i' G(-l_i) = c_i' G_r(-l_i)`` and
+    ``c_i' G'(-l_i) b_i = c_i' G_r'(-l_i) b_i`` at the reduced poles ``l_i``.
 
-    Initial shifts: the mirrored poles of the balanced truncation of the same
-    order (a good start: on the building model it reaches lower H2 errors than
-    mirrored dominant poles at orders 6-8); initial tangential directions:
-    standard normal from `seed`.  A reduced pole that leaves the left half-plane is reflected
-    (shift ``|Re l| - j Im l``) so every shift stays in the right half-plane.
-    Shifted solves use sparse LU when ``A`` has at most 5 % nonzeros and
-    ``n >= 200``, dense LU otherwise; one factorisation per shift serves both
-    bases.  The initial balanced truncation is the O(n^3) part (about 2.5 s
-    of CPU time for Penzl's 1006-state example, where the 34 iterations
-    take 0.7 s).  Unstable poles of `sys` are kept exactly (module docstring).
+    The toolbox's own iteration runs first; where it ends unconverged or unstable, pyMOR's
+    ``IRKAReductor`` runs from the same start and its model is kept when it is stable and
+    converged (or when the own one is unstable). Measured on the MOR suite (``docs/mor.md``,
+    "Large and sparse models"): both reach the same H2 errors on every stable system; the own
+    one is 3-10x faster on these small dense models and meets the MIMO tangential conditions
+    to 1e-6, where pyMOR's shift-only criterion stops with the directions still moving;
+    pyMOR's stays stable on the integrator drive at orders 3 and 5, where the own one
+    diverges. A large sparse or descriptor model goes to pyMOR directly
+    (:func:`reduce_baseline`).
+
+    Initial shifts: the mirrored poles of the balanced truncation of the same order (a good
+    start: on the building model it reaches lower H2 errors than mirrored dominant poles at
+    orders 6-8); initial tangential directions: standard normal from `seed`. A reduced pole
+    that leaves the left half-plane is reflected (shift ``|Re l| - j Im l``) so every shift
+    stays in the right half-plane. Shifted solves use sparse LU when ``A`` has at most 5 %
+    nonzeros and ``n >= 200``, dense LU otherwise; one factorisation per shift serves both
+    bases. The initial balanced truncation is the O(n^3) part (about 2.5 s of CPU time for
+    Penzl's 1006-state example, where the 34 iterations take 0.7 s). Unstable poles of `sys`
+    are kept exactly (module docstring).
 
     Parameters
     ----------
@@ -426,7 +437,8 @@ def irka(
     tol : float, optional
         Stop when the largest relative change of a shift (shifts matched by
         an assignment) and the largest angle between successive tangential
-        directions both fall below `tol`.
+        directions both fall below `tol` (pyMOR's fallback: the relative change of the
+        shifts against the last two iterates).
     maxiter : int, optional
         Iteration limit; reaching it warns (``RuntimeWarning``).
     seed : int, optional
@@ -476,6 +488,30 @@ def _irka_stable(
     a: np.ndarray, b: np.ndarray, c: np.ndarray, order: int, tol: float, maxiter: int,
     rng: np.random.Generator,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The toolbox's IRKA; where it ends unstable or unconverged, pyMOR's from the same start
+    (kept when stable and converged, or when the toolbox's model is unstable)."""
+    state = rng.bit_generator.state
+    with warnings.catch_warnings(record=True) as own_msgs:
+        warnings.simplefilter("always")
+        own = _irka_own(a, b, c, order, tol, maxiter, rng)
+    if own_msgs:
+        rng.bit_generator.state = state
+        with warnings.catch_warnings(record=True) as pymor_msgs:
+            warnings.simplefilter("always")
+            other = _irka_pymor(a, b, c, order, tol, maxiter, rng)
+        own_unstable = any("unstable" in str(w.message) for w in own_msgs)
+        other_unstable = any("unstable" in str(w.message) for w in pymor_msgs)
+        if not other_unstable and (own_unstable or not pymor_msgs):
+            own, own_msgs = other, pymor_msgs
+    for w in own_msgs:
+        warnings.warn(w.message, w.category, stacklevel=4)
+    return own
+
+
+def _irka_own(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray, order: int, tol: float, maxiter: int,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     m, p = b.shape[1], c.shape[0]
     shifts = _initial_shifts(a, b, c, order)
     order = shifts.size
@@ -518,6 +554,33 @@ def _irka_stable(
     return ar, br, cr
 
 
+def _irka_pymor(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray, order: int, tol: float, maxiter: int,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    shifts = _initial_shifts(a, b, c, order)
+    m, p = b.shape[1], c.shape[0]
+    bdir = np.ones((shifts.size, 1)) if m == 1 else rng.standard_normal((shifts.size, m))
+    cdir = np.ones((shifts.size, 1)) if p == 1 else rng.standard_normal((shifts.size, p))
+    for i, s in enumerate(shifts):  # conjugate shifts carry conjugate (here: equal) directions
+        if s.imag < 0.0:
+            bdir[i], cdir[i] = bdir[i - 1], cdir[i - 1]
+    sparse = a.shape[0] >= _SPARSE_MIN_N
+    lti = _lti(_sparse_if_sparse(a) if sparse else a, b, c)
+    start = {"sigma": shifts, "b": bdir.astype(complex), "c": cdir.astype(complex)}
+    with _pymor_quiet():
+        rom, msgs = _pymor_irka(lti, start, tol, maxiter)
+    for msg in msgs:
+        warnings.warn(msg, RuntimeWarning, stacklevel=4)
+    red = lti_statespace(rom)
+    if np.any(np.linalg.eigvals(red.A).real >= 0.0):
+        warnings.warn(
+            "irka returned an unstable reduced model (a reduced pole has Re >= 0)",
+            RuntimeWarning, stacklevel=4,
+        )
+    return np.asarray(red.A), np.asarray(red.B), np.asarray(red.C)
+
+
 # pyMOR: low-rank Gramians for large sparse and descriptor models ------------------------------
 
 #: Above this many states a stable model's ``bt``, ``spa`` and ``irka`` run on pyMOR (low-rank
@@ -552,35 +615,25 @@ class BaselineInfo:
     warnings: list[str] = field(default_factory=list)
 
 
-class _Collect(logging.Handler):
-    def __init__(self) -> None:
-        super().__init__(logging.WARNING)
-        self.messages: list[str] = []
-
-    def emit(self, record: logging.LogRecord) -> None:
-        self.messages.append(record.getMessage())
+#: IRKA compares the shifts with this many previous iterates (a 2-cycle counts as converged).
+IRKA_NUM_PREV = 2
+#: pyMOR's convergence criterion: the relative change of the shifts.
+IRKA_CRITERION = "sigma"
+#: ADI steps (a complex shift pair counts two) before pyMOR's low-rank solver gives up.
+ADI_MAXITER = 500
 
 
 @contextmanager
 def _pymor_quiet():
-    """pyMOR's INFO log off for the call; its warnings collected (restored afterwards)."""
+    """pyMOR's log (INFO progress, WARNING notes) off for the call, restored afterwards;
+    convergence is checked from the results instead (:func:`_adi_converged`)."""
     logger = logging.getLogger("pymor")
-    handler, level = _Collect(), logger.level
-    propagate = logger.propagate
-    saved = [(h, h.level) for h in logger.handlers]
-    for h, _ in saved:
-        h.setLevel(logging.CRITICAL)
-    logger.addHandler(handler)
-    logger.setLevel(logging.WARNING)
-    logger.propagate = False
+    level = logger.level
+    logger.setLevel(logging.ERROR)
     try:
-        yield handler.messages
+        yield
     finally:
-        logger.removeHandler(handler)
         logger.setLevel(level)
-        logger.propagate = propagate
-        for h, lev in saved:
-            h.setLevel(lev)
 
 
 def _bound(hsv: np.ndarray, order: int) -> float:
@@ -594,7 +647,20 @@ def _lti(a: Any, b: Any, c: Any, d: Any = None, e: Any = None) -> Any:
     from pymor.solvers.matrix_equations.default import MatrixEquationSolvers
 
     return LTIModel.from_matrices(a, b, c, d, e, matrix_equation_solvers=MatrixEquationSolvers(
-        lyapunov_lr=ADILyapunovSolver()))
+        lyapunov_lr=ADILyapunovSolver(adi_maxiter=ADI_MAXITER)))
+
+
+def _adi_converged(lti: Any) -> list[str]:
+    """Messages for Gramian factors whose ADI iteration ran all :data:`ADI_MAXITER` steps."""
+    out = []
+    for typ, width, name in (("c_lr", lti.dim_input, "controllability"),
+                             ("o_lr", lti.dim_output, "observability")):
+        if len(lti.gramian(typ)) >= ADI_MAXITER * width:
+            out.append(f"the low-rank ADI iteration of the {name} Gramian stopped after "
+                       f"{ADI_MAXITER} steps without reaching its tolerance (typical of lightly "
+                       "damped models): the Hankel singular values and the error bound are "
+                       "estimates, the BT/SPA model may be poor; try irka")
+    return out
 
 
 def _sparse_if_sparse(a: np.ndarray) -> Any:
@@ -677,7 +743,8 @@ def _pymor_irka(lti: Any, start: Any, tol: float, maxiter: int) -> tuple[Any, li
     from pymor.reductors.h2 import IRKAReductor
 
     reductor = IRKAReductor(lti)
-    rom = reductor.reduce(start, tol=tol, maxit=maxiter, conv_crit="sigma")
+    rom = reductor.reduce(start, tol=tol, maxit=maxiter, num_prev=IRKA_NUM_PREV,
+                          conv_crit=IRKA_CRITERION)
     msgs = []
     if reductor.conv_crit[-1] >= tol:
         msgs.append(f"irka did not converge in {maxiter} iterations (last relative change of "
@@ -744,17 +811,16 @@ def reduce_baseline(sys: Any, order: int, method: str, *, tol: float = 1e-8,
                          f"{large.DENSE_MAX} states; for a large sparse or descriptor model "
                          "the allowed methods are 'bt', 'spa' and 'irka'")
     lti = _with_adi(lti)
-    with _pymor_quiet() as log:
+    with _pymor_quiet():
         if method == "irka":
             rng = np.random.default_rng(seed)
             rom, msgs = _pymor_irka(lti, _irka_start(lti, order, rng), tol, int(maxiter))
             red, hsv = lti_statespace(rom), None
         else:
             red, hsv = _pymor_bt(lti, order, spa=method == "spa")
-            msgs = []
+            msgs = _adi_converged(lti)
     info = BaselineInfo(engine="pymor", hsv=hsv,
-                        error_bound=None if hsv is None else _bound(hsv, order),
-                        warnings=msgs + [m for m in log if "tolerance was not achieved" in m])
+                        error_bound=None if hsv is None else _bound(hsv, order), warnings=msgs)
     for msg in info.warnings:
         warnings.warn(msg, RuntimeWarning, stacklevel=2)
     return red, info
@@ -786,24 +852,3 @@ def _dense_baseline(ss: control.StateSpace, order: int, method: str, **irka_opti
     hsv = kept.get("hsv", np.zeros(0))
     return red, BaselineInfo(engine="slycot", hsv=hsv,
                              error_bound=_bound(hsv, kept.get("order", order)))
-
-
-def _irka_pymor_stable(a, b, c, order, tol, maxiter, rng, variant="rom"):
-    ar = _bt_stable((a, b, c, np.zeros((c.shape[0], b.shape[1]))), order, "C")
-    lti = _lti(_sparse_if_sparse(a) if a.shape[0] >= _SPARSE_MIN_N else a, b, c)
-    if variant == "rom":
-        start = _lti(*ar[:3])
-    else:
-        sigma = -np.linalg.eigvals(ar[0])
-        m, p = b.shape[1], c.shape[0]
-        start = {"sigma": sigma, "b": (np.ones((sigma.size, 1)) if m == 1 else rng.standard_normal((sigma.size, m))).astype(complex),
-                 "c": (np.ones((sigma.size, 1)) if p == 1 else rng.standard_normal((sigma.size, p))).astype(complex)}
-    with _pymor_quiet():
-        rom, msgs = _pymor_irka(lti, start, tol, maxiter)
-    for msg in msgs:
-        warnings.warn(msg, RuntimeWarning, stacklevel=4)
-    red = lti_statespace(rom)
-    if np.any(np.linalg.eigvals(red.A).real >= 0.0):
-        warnings.warn("irka returned an unstable reduced model (a reduced pole has Re >= 0)",
-                      RuntimeWarning, stacklevel=4)
-    return np.asarray(red.A), np.asarray(red.B), np.asarray(red.C)
