@@ -12,8 +12,9 @@ from typing import Any
 import control
 import numpy as np
 
-from toolbox.mor import baselines, large
+from toolbox.mor import baselines, dominant, large
 from toolbox.mor import numerators as nums
+from toolbox.mor.dominant import DominantInfo
 from toolbox.mor.hcpe import HCPEResult, hcpe
 from toolbox.mor.refine import refine_best
 from toolbox.mor.system import as_statespace, check_order, is_discrete, kept_mask
@@ -76,10 +77,15 @@ class ReductionInfo:
     warnings : list of str
         The :class:`ReductionQualityWarning` messages issued for this model.
     engine : str or None
-        Baselines: ``"slycot"`` (dense), ``"pymor"`` (low-rank Gramians, pyMOR's IRKA) or
-        ``"toolbox"`` (Hankel norm); see :func:`toolbox.mor.baselines.reduce_baseline`.
+        Baselines: ``"slycot"`` (dense BT/SPA), ``"pymor"`` (low-rank Gramians, pyMOR's
+        IRKA) or ``"toolbox"`` (Hankel norm, dense IRKA); see
+        :func:`toolbox.mor.baselines.reduce_baseline`.
     error_bound : float or None
         BT and SPA: the a priori H-infinity error bound ``2 sum_{k>r} sigma_k``.
+    dominant : DominantInfo or None
+        Clustering methods on a large model (more than ``dominant.LARGE_STATES`` states, or
+        sparse above ``large.DENSE_MAX``): how many dominant poles were clustered and how much
+        of the step response they carry (:mod:`toolbox.mor.dominant`).
     """
 
     method: str
@@ -97,6 +103,7 @@ class ReductionInfo:
     warnings: list[str] = field(default_factory=list)
     engine: str | None = None
     error_bound: float | None = None
+    dominant: DominantInfo | None = None
 
 
 def reduce_model(sys: control.TransferFunction | control.StateSpace,
@@ -184,8 +191,12 @@ def reduce_model(sys: control.TransferFunction | control.StateSpace,
     if large.is_matrix_input(sys):
         sys = large.as_system(sys)
         if not isinstance(sys, control.StateSpace):
+            if method in CLUSTERING:
+                return _cluster_large(sys, order, method, numerator, full_output, options)
             return _reduce_large(sys, order, method, full_output, options)
     ss = as_statespace(sys)
+    if method in CLUSTERING and ss.nstates > dominant.LARGE_STATES and not is_discrete(ss):
+        return _cluster_large(ss, order, method, numerator, full_output, options)
     several = isinstance(order, (list, tuple, np.ndarray))
     if several:
         order = [o.item() if isinstance(o, np.generic) else o for o in np.ravel(order)
@@ -212,6 +223,34 @@ def reduce_model(sys: control.TransferFunction | control.StateSpace,
            for red, info in out]
     if not full_output:
         out = [red for red, _ in out]
+    return out if several else out[0]
+
+
+def _cluster_large(sys: Any, order: int | Sequence[int], method: str, numerator: str,
+                   full_output: bool, options: dict):
+    """HC-PE of a large model on its dominant poles (:mod:`toolbox.mor.dominant`)."""
+    options = dict(options)
+    if options.pop("stabilize", None) is not None:
+        raise ValueError("stabilize applies to dense models only; a large model must be "
+                         "asymptotically stable for the dominant-pole path")
+    prep = dominant.prepare_large(sys, t=options.pop("t", None))
+    several = isinstance(order, (list, tuple, np.ndarray))
+    orders = [check_order(o, prep.n) for o in (np.ravel(order).tolist() if several
+                                               else [order])]
+    if not orders:
+        raise ValueError("order: an empty list; give an int or a non-empty list of ints")
+    if max(orders) > prep.units.size + np.sum(prep.units.imag != 0):
+        raise ValueError(f"order must be at most the {prep.ss.nstates} states of the "
+                         f"{prep.dominant.poles_considered} dominant poles found; got "
+                         f"{max(orders)}")
+    base = prep.sparse.name if prep.sparse.name not in ("sys", "LTIModel", "None") else ""
+    tag = _tag(method, numerator, options)
+    out = []
+    for red, info in _cluster(prep, orders, method, numerator, **options):
+        info.dominant = prep.dominant
+        red = control.ss(red.A, red.B, red.C, red.D,
+                         name=f"{base}_{tag}_r{info.order}" if base else f"{tag}_r{info.order}")
+        out.append((red, info) if full_output else red)
     return out if several else out[0]
 
 
