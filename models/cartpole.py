@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any
 
 import casadi as ca
@@ -91,15 +92,28 @@ def params(**overrides: float) -> CartPoleParams:
     return _twin.with_overrides(DEFAULT, overrides)
 
 
+def _ops(x: Any, u: Any) -> Any:
+    """:func:`toolbox.models._twin.ops`, and torch for torch tensors (batched columns)."""
+    if type(x).__module__.startswith("torch"):
+        import torch
+
+        return SimpleNamespace(sin=torch.sin, cos=torch.cos, sign=torch.sign,
+                               vector=lambda items: torch.stack(list(items)))
+    return _twin.ops(x, u)
+
+
 def dynamics(x: Any, u: Any, p: CartPoleParams = DEFAULT) -> Any:
-    """Continuous dynamics ``x_dot = f(x, u)``; numpy in, numpy out, casadi in, casadi out.
+    """Continuous dynamics ``x_dot = f(x, u)``; numpy, casadi or torch in, the same out.
+
+    Torch tensors may hold a batch: ``x`` ``(4, R)`` and ``u`` ``(1, R)`` give ``(4, R)`` (the
+    batched task :class:`toolbox.adp.cartpole_task.CartPole` steps this way).
 
     Examples
     --------
     >>> dynamics(np.zeros(4), np.zeros(1))
     array([0., 0., 0., 0.])
     """
-    o = _twin.ops(x, u)
+    o = _ops(x, u)
     th, x_d, th_d, force = x[1], x[2], x[3], u[0]
     total = p.m_c + p.m
     s, c = o.sin(th), o.cos(th)

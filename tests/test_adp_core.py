@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+import casadi as ca
 import numpy as np
 import pytest
 import torch
@@ -16,6 +17,7 @@ from toolbox.adp.returns import lambda_returns
 from toolbox.adp.tasks import cartpole_step_torch
 from toolbox.nets import BatchedMLP, Quadratic
 from toolbox.train_cli import register
+from toolbox.xp import CASADI
 
 D = torch.float64
 
@@ -23,33 +25,58 @@ D = torch.float64
 @pytest.mark.parametrize("shortcut,hidden,out,bias,slope",
                          [(False, 6, "tanh", True, 1.0), (True, 6, "linear", True, 1.0),
                           (True, 0, "linear", True, 1.0), (False, 6, "tanh", False, 0.5)])
-def test_mlp_backward_matches_autograd(shortcut, hidden, out, bias, slope):
+def test_mlp_one_source_torch_and_casadi_and_finite_differences(shortcut, hidden, out, bias,
+                                                                 slope):
+    # reference: the same forward traced by CasADi per run, and central differences of it
     net = BatchedMLP(3, 5, hidden, 2, shortcut=shortcut, out=out, bias=bias, slope=slope,
                      generator=torch.Generator().manual_seed(1))
-    params = {k: v.requires_grad_() for k, v in net.init_params().items()}
-    x = torch.randn(3, 4, 5, dtype=D, requires_grad=True)
-    g = torch.randn(3, 4, 2, dtype=D)
-    y, cache = net.forward(params, x)
-    grads, gx = net.backward(params, cache, g)
-    auto = torch.autograd.grad((y * g).sum(), [x, *params.values()], allow_unused=True)
-    assert torch.allclose(gx, auto[0], atol=1e-12)
-    for k, a in zip(params, auto[1:]):
-        assert torch.allclose(grads[k], torch.zeros_like(grads[k]) if a is None else a,
-                              atol=1e-12)
+    params = net.init_params()
+    x = torch.randn(3, 4, 5, dtype=D, generator=torch.Generator().manual_seed(2))
+    y = net.forward(params, x)[0]
+    rows = net.flat(params)
+    w = ca.SX.sym("w", 1, net.n_weights)
+    xs = ca.SX.sym("x", 4, 5)
+    ys = net.apply(CASADI, w, xs)
+    loss = ca.sum1(ca.sum2(ys * ys))
+    fun = ca.Function("f", [w, xs], [ys, loss, CASADI.gradient(loss, w)])
+    for r in range(3):
+        yc, _, gc = (np.array(v) for v in fun(rows[r].numpy(), x[r].numpy()))
+        np.testing.assert_allclose(yc, y[r].numpy(), rtol=1e-13, atol=1e-14)
+        w0, eps = rows[r].numpy(), 1e-6
+        for i in (0, net.n_weights // 2, net.n_weights - 1):
+            wp, wm = w0.copy(), w0.copy()
+            wp[0, i] += eps
+            wm[0, i] -= eps
+            fd = (float(fun(wp, x[r].numpy())[1]) - float(fun(wm, x[r].numpy())[1])) / (2 * eps)
+            assert gc[0, i] == pytest.approx(fd, rel=1e-6, abs=1e-9)
+    # autograd through the torch forward gives the same gradient
+    pw = {k: v.clone().requires_grad_() for k, v in params.items()}
+    yt = net.forward(pw, x)[0]
+    auto = torch.autograd.grad((yt * yt).sum(), [pw["W1"], pw["W2"]], allow_unused=True)
+    auto = [torch.zeros_like(pw[k]) if a is None else a for k, a in zip(("W1", "W2"), auto)]
+    for r in range(3):
+        np.testing.assert_allclose(net.flat(dict(zip(("W1", "W2"), auto)))[r].numpy(),
+                                   np.array(fun(rows[r].numpy(), x[r].numpy())[2]), atol=1e-12)
 
 
-def test_quadratic_backward_matches_autograd_and_form():
+def test_quadratic_is_the_form_of_its_matrix_in_both_namespaces():
     q = Quadratic(2, 3, linear=True, init=1.0, generator=torch.Generator().manual_seed(0))
-    params = {"W": q.init_params()["W"].requires_grad_()}
-    x = torch.randn(2, 7, 3, dtype=D, requires_grad=True)
-    y, cache = q.forward(params, x)
+    params = q.init_params()
+    x = torch.randn(2, 7, 3, dtype=D, generator=torch.Generator().manual_seed(1))
+    y = q.forward(params, x)[0]
     xa = torch.cat([x, torch.ones(2, 7, 1, dtype=D)], -1)
     s = q.matrix(params)
     assert torch.allclose(y[..., 0], torch.einsum("rbi,rij,rbj->rb", xa, s, xa))
-    g = torch.randn_like(y)
-    grads, gx = q.backward(params, cache, g)
-    auto = torch.autograd.grad((y * g).sum(), [x, params["W"]])
-    assert torch.allclose(gx, auto[0]) and torch.allclose(grads["W"], auto[1])
+    yc = q.apply(CASADI, ca.DM(q.flat(params)[1].numpy()), ca.DM(x[1].numpy()))
+    np.testing.assert_allclose(np.array(ca.evalf(yc)), y[1].numpy(), rtol=1e-13)
+    # d(x'Sx)/dS_ij = x_i x_j (twice off the diagonal, where w_ij is S_ij + S_ji)
+    w = ca.SX.sym("w", 1, q.n_weights)
+    g = ca.Function("g", [w], [CASADI.gradient(ca.sum1(q.apply(CASADI, w, ca.DM(x[0].numpy()))),
+                                               w)])
+    outer = torch.einsum("bi,bj->ij", xa[0], xa[0])
+    iu = torch.triu_indices(4, 4)
+    np.testing.assert_allclose(np.array(g(q.flat(params)[0].numpy()))[0],
+                               outer[iu[0], iu[1]].numpy(), rtol=1e-12)
 
 
 @pytest.mark.parametrize("integrator", ["euler", "rk4"])

@@ -1,129 +1,132 @@
-"""The CasADi engine of the on-line learners against the torch engine.
+"""The on-line learners' one source: the compiled loops against closed forms and the eager run.
 
-Reference: the torch agents (``tests/test_adp_nets.py`` holds their backward passes against
-autograd, ``tests/test_adp_lq.py`` their fixed points against the Riccati solution). The CasADi
-engine computes the same updates in another order, so the two must agree to rounding.
-
-Two checks. (1) Lock-step: a twin agent drives the runner with the torch agent's actions and
-gives every transition to both engines; after each step the CasADi weights are compared with the
-torch weights and then reset to them, so rounding cannot grow through the learner's chaotic
-dynamics and every step is a fresh comparison from the same weights (failures, trial restarts,
-noise and the learning-rate schedule included). (2) Free-running from the same seed for a short
-budget: the same weights and the same trial counts.
+Each learner's cycles are written once (``toolbox/adp/<learner>.py``) and run compiled
+(:mod:`toolbox.adp.engine_casadi`, the default) or eagerly on torch. References: the closed-form
+update of a quadratic critic (its gradient is the vector of input monomials), central
+differences of a compiled loss, and the eager run of the same source (the glue: flattening,
+chunking, per-run early exit, mapping over the runs). The critics' fixed points against the
+discounted Riccati solution are ``tests/test_adp_lq.py`` (on the compiled engine, the default).
 """
 
 from __future__ import annotations
 
-import copy
-import dataclasses
+import argparse
 
+import casadi as ca
 import numpy as np
 import pytest
 import torch
 
 from toolbox.adp import make_agent, runner, tasks
-from toolbox.adp.engine_casadi import make_cycles
+from toolbox.adp.common import eager_loop, td_cycle
+from toolbox.adp.engine_casadi import CompiledLoop
 from toolbox.adp.noise import Noise
+from toolbox.nets import Quadratic
+from toolbox.xp import CASADI
+
+D = torch.float64
 
 CASES = {
-    "adhdp": {},
-    "adhdp-shortcut-bias": {"shortcut": True, "bias": True},
-    "nshdp": {"lam": 0.95},
-    "nshdp-n3": {"lam": 0.5, "n_steps": 3},
-    "grhdp": {},
-    "grhdp-next-prev": {"goal_side": "next", "internal_reward": "prev"},
+    "adhdp": ("adhdp", "cartpole", {}),
+    "nshdp-n3": ("nshdp", "cartpole", {"lam": 0.5, "n_steps": 3}),
+    "grhdp-next-prev": ("grhdp", "cartpole", {"goal_side": "next", "internal_reward": "prev"}),
+    "hdp": ("hdp", "cartpole", {}),
+    "hdp-lambda": ("hdp-lambda", "cartpole", {"window": 5}),
+    "hdp-lq": ("hdp", "lq2", {"approximator": "lq"}),
+    "grhdp-lq": ("grhdp", "lq2", {"approximator": "lq"}),
 }
 
 
-def algo_of(case: str) -> str:
-    return case.split("-")[0]
-
-
-class Twin:
-    """Acts as the torch agent; learns with both engines, compares, then resyncs."""
-
-    def __init__(self, agent, algo: str):
-        self.torch = agent
-        self.casadi = copy.deepcopy(agent)
-        self.casadi.config = dataclasses.replace(agent.config, engine="casadi")
-        self.casadi.cycles = make_cycles(algo, self.casadi)
-        self.worst = 0.0
-        self.compared = 0
-
-    def act(self, obs):
-        return self.torch.act(obs)
-
-    def learn(self, *args):
-        self.torch.learn(*(a.clone() for a in args))
-        self.casadi.learn(*(a.clone() for a in args))
-        for name, weights in self.torch.params.items():
-            for key, w in weights.items():
-                other = self.casadi.params[name][key]
-                ok = torch.isfinite(w)
-                scale = max(1.0, float(w[ok].abs().max()) if bool(ok.any()) else 1.0)
-                self.worst = max(self.worst, float((other[ok] - w[ok]).abs().max()) / scale
-                                 if bool(ok.any()) else 0.0)
-                other.copy_(w)
-        for key in ("steps", "count"):
-            if hasattr(self.torch, key):
-                setattr(self.casadi, key, getattr(self.torch, key).clone())
-        if hasattr(self.torch, "buf"):
-            self.casadi.buf = {k: v.clone() for k, v in self.torch.buf.items()}
-        self.compared += 1
-
-    def healthy(self):
-        return self.torch.healthy()
-
-    def freeze(self, mask):
-        self.torch.freeze(mask)
-        self.casadi.freeze(mask)
-
-
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_every_step_matches_the_torch_engine_from_the_same_weights(case):
-    algo = algo_of(case)
-    task = tasks.make("cartpole")
-    agent = make_agent(algo, task, runs=8, seed=3, **CASES[case])
-    twin = Twin(agent, algo)
-    runner.train(twin, task, runs=8, seed=3, noise=Noise.parse("sensor:0.05"), max_steps=150,
-                 success_steps=100, max_trials=200, progress_bar=False)
-    assert twin.compared > 100, twin.compared
-    assert twin.worst < 1e-11
-
-
-@pytest.mark.parametrize("algo", ["adhdp", "nshdp", "grhdp"])
-def test_free_running_engines_agree_over_a_short_budget(algo):
+def test_compiled_and_eager_engines_run_the_same_source(case):
+    algo, plant, options = CASES[case]
     out = {}
-    for engine in ("torch", "casadi"):
-        task = tasks.make("cartpole")
-        agent = make_agent(algo, task, runs=6, seed=0, engine=engine)
-        res = runner.train(agent, task, runs=6, seed=0, max_steps=100, progress_bar=False)
-        out[engine] = (agent.state_dict(), res)
-    a, b = out["torch"][0], out["casadi"][0]
-    gap = max(float((a[n][k] - b[n][k]).abs().max()) for n in a for k in a[n])
-    assert gap < 1e-12
-    assert np.array_equal(out["torch"][1].trials, out["casadi"][1].trials)
+    for engine in ("casadi", "torch"):
+        task = tasks.make(plant)
+        agent = make_agent(algo, task, runs=3, seed=1, engine=engine, **options)
+        res = runner.train(agent, task, runs=3, seed=1, noise=Noise.parse("sensor:0.05"),
+                           max_steps=12, success_steps=20, max_trials=50, progress_bar=False)
+        out[engine] = agent.state_dict(), res
+    a, b = out["casadi"][0], out["torch"][0]
+    gap = max(float((a[n][k] - b[n][k]).abs().max() / (1 + b[n][k].abs().max()))
+              for n in a for k in a[n] if a[n][k].numel())
+    assert gap < 1e-10, gap
+    assert np.array_equal(out["casadi"][1].trials, out["torch"][1].trials)
 
 
-def test_an_engine_the_config_cannot_run_is_refused():
-    task = tasks.make("lq2")
-    with pytest.raises(ValueError, match="engine='casadi' runs approximator='mlp' only"):
-        make_agent("adhdp", task, runs=1, seed=0, approximator="lq", engine="casadi")
-    with pytest.raises(ValueError, match="engine='cuda' is not known; allowed: torch, casadi"):
+def test_compiled_td_cycle_is_the_closed_form_update_of_a_quadratic_critic():
+    # J(x) = w . phi(x), phi the monomials x_i x_j (i <= j): one cycle moves w by
+    # lr e phi(x_prev), e = alpha live J(x_next) - J(x_prev) + r, while e^2 / 2 > tol
+    q = Quadratic(1, 2)
+    rng = np.random.default_rng(0)
+    runs, alpha, lr, tol = 4, 0.9, 0.05, 1e-3
+    w = rng.normal(size=(runs, 1, 3))
+    x_prev, x_next = rng.normal(size=(runs, 1, 2)), rng.normal(size=(runs, 1, 2))
+    reward, live = rng.normal(size=(runs, 1, 1)), np.array([1.0, 0.0, 1.0, 1.0])[:, None, None]
+    data = [torch.tensor(v) for v in (x_prev, x_next, reward, live, np.full((runs, 1, 1), lr))]
+
+    def cycle(ns, w, d):
+        return td_cycle(ns, q, w, d, alpha, tol)
+
+    def phi(x):
+        return np.stack([x[..., 0] ** 2, x[..., 0] * x[..., 1], x[..., 1] ** 2], -1)
+
+    loop = CompiledLoop(cycle, 3, [(1, 2), (1, 2), (1, 1), (1, 1), (1, 1)], cycles=7, chunk=3)
+    go = torch.tensor([True, True, False, True])
+    got = loop.run(torch.tensor(w), data, go).numpy()
+    ref = w.copy()
+    for r in range(runs):
+        for _ in range(7 if go[r] else 0):
+            e = (alpha * live[r] * (ref[r] * phi(x_next[r])).sum()
+                 - (ref[r] * phi(x_prev[r])).sum() + reward[r])
+            if 0.5 * e.item() ** 2 <= tol:
+                break
+            ref[r] = ref[r] + lr * e * phi(x_prev[r])
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-14)
+    assert np.array_equal(got[2], w[2])  # not a candidate: untouched
+    eager = eager_loop(cycle, torch.tensor(w), data, go, 7).numpy()
+    np.testing.assert_allclose(eager, ref, rtol=1e-12, atol=1e-14)
+
+
+def test_compiled_actor_gradient_against_central_differences():
+    # the ADHDP actor's step is -lr dE_a/dw_a, E_a = (J(x, A(x)) - U_c)^2 / 2 through the critic
+    agent = make_agent("adhdp", tasks.make("cartpole"), runs=1, seed=0, actor_tol=0.0)
+    wc = agent.row("critic")[0].numpy()
+    wa = agent.row("actor")[0].numpy()
+    obs = np.array([[0.3, -0.2, 0.5, 0.1]])
+    w = ca.SX.sym("w", 1, wa.shape[1])
+    lr = 0.1
+    w_next, _ = agent.actor_cycle(CASADI, w, [ca.DM(obs), ca.DM(wc), ca.DM(lr)])
+    critic, actor = agent.nets["critic"], agent.nets["actor"]
+    e = critic.apply(CASADI, ca.DM(wc), ca.horzcat(ca.DM(obs), actor.apply(CASADI, w, ca.DM(obs))))
+    step = ca.Function("step", [w], [w_next])
+    loss = ca.Function("loss", [w], [0.5 * e * e])
+    grad = (wa - np.array(step(wa))) / lr
+    eps = 1e-6
+    for i in range(wa.shape[1]):
+        wp, wm = wa.copy(), wa.copy()
+        wp[0, i] += eps
+        wm[0, i] -= eps
+        fd = (float(loss(wp)) - float(loss(wm))) / (2 * eps)
+        assert grad[0, i] == pytest.approx(fd, rel=1e-5, abs=1e-10)
+
+
+def test_an_unknown_engine_is_refused():
+    with pytest.raises(ValueError, match="engine='cuda' is not known; allowed: casadi, torch"):
         make_agent("nshdp", tasks.make("cartpole"), runs=1, seed=0, engine="cuda")
 
 
-def test_the_command_line_refuses_the_engine_where_it_does_not_apply():
-    import argparse
-
+def test_the_command_line_passes_the_engine_to_every_learner():
     from toolbox.adp.cli import config_options, sweep_cells
 
     ns = argparse.Namespace(algo="hdp-lambda", lam=None, gamma=None, lr_critic=None,
-                            lr_actor=None, engine="casadi")
-    with pytest.raises(ValueError, match="--engine casadi does not apply to --algo hdp-lambda"):
-        config_options(ns)
+                            lr_actor=None, engine="torch")
+    assert config_options(ns) == {"engine": "torch"}
     sweep = argparse.Namespace(plant="cartpole", algos="adhdp,nshdp", noise=["none"], seeds="0",
                                lam=None, runs=2, success_steps=50, max_trials=5, max_steps=None,
                                engine="casadi")
     assert [c.options for c in sweep_cells(sweep)] == [{"engine": "casadi"},
                                                        {"lam": 0.95, "engine": "casadi"}]
+    with pytest.raises(ValueError, match="--engine 'cuda' is not known"):
+        config_options(argparse.Namespace(algo="adhdp", lam=None, gamma=None, lr_critic=None,
+                                          lr_actor=None, engine="cuda"))

@@ -37,27 +37,29 @@ One documented departure: Si & Wang take the critic gradient through ``J(t)``
 ``-e_c dJ(t-1)/dw_c``). Both have the Bellman equation ``J(t-1) = r(t) + alpha J(t)`` as fixed
 point, but only the second is defined at a failure (where ``J(t)`` is the constant 0) and it is the
 one whose linear-quadratic limit is the Riccati solution (``tests/test_adp_lq.py``).
+
+Engines: the loops below are cycle functions (:class:`~toolbox.adp.common.OnlineLearner`),
+compiled by default (``engine="casadi"``) or run eagerly on torch (``engine="torch"``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 
 from toolbox.adp.common import (
     DTYPE,
-    Agent,
+    OnlineLearner,
     OnlineTraining,
-    check_config,
-    column,
+    descend,
     make_actor,
     make_critic,
-    schedule,
-    step_,
-    td_cycles,
+    td_cycle,
 )
-from toolbox.adp.engine_casadi import make_cycles
+from toolbox.xp import Namespace
 
 
 @dataclass(frozen=True)
@@ -74,7 +76,7 @@ class ADHDPConfig(OnlineTraining):
     alpha: float = 0.95
 
 
-class ADHDP(Agent):
+class ADHDP(OnlineLearner):
     """``runs`` independent ADHDP learners advancing together.
 
     Parameters
@@ -96,20 +98,24 @@ class ADHDP(Agent):
     True
     """
 
-    def __init__(self, config: ADHDPConfig, obs_dim: int, act_dim: int, runs: int, seed: int):
-        check_config(config)
-        self.config, self.obs_dim, self.act_dim, self.runs = config, obs_dim, act_dim, runs
-        gen = torch.Generator().manual_seed(seed)
-        c = config
-        self.nets = {
-            "critic": make_critic(c.approximator, runs, obs_dim + act_dim, c.hidden, c.shortcut,
-                                  c.init, gen, c.slope, c.bias),
-            "actor": make_actor(c.approximator, runs, obs_dim, act_dim, c.hidden, c.shortcut,
-                                c.init, gen, c.slope, c.bias),
-        }
-        self.params = {name: net.init_params() for name, net in self.nets.items()}
-        self.steps = torch.zeros(runs, dtype=torch.long)
-        self.cycles = make_cycles("adhdp", self)
+    def build(self, gen: torch.Generator) -> dict[str, Any]:
+        c, n, m = self.config, self.obs_dim, self.act_dim
+        return {"critic": make_critic(c.approximator, self.runs, n + m, c.hidden, c.shortcut,
+                                      c.init, gen, c.slope, c.bias),
+                "actor": make_actor(c.approximator, self.runs, n, m, c.hidden, c.shortcut,
+                                    c.init, gen, c.slope, c.bias)}
+
+    def critic_cycle(self, ns: Namespace, w: Any, data: Sequence[Any]) -> tuple[Any, Any]:
+        """Step 1: ``e_c = alpha J(t) - [J(t-1) - r(t)]``, a semi-gradient step on ``J(t-1)``."""
+        return td_cycle(ns, self.nets["critic"], w, data, self.config.alpha,
+                        self.config.critic_tol)
+
+    def actor_cycle(self, ns: Namespace, w: Any, data: Sequence[Any]) -> tuple[Any, Any]:
+        """Step 2: ``e_a = J(x, A(x)) - U_c``, a step on ``e_a^2 / 2`` through the critic."""
+        obs, w_critic, lr = data
+        j = self.nets["critic"].apply(ns, w_critic, ns.cat([obs, self.nets["actor"].apply(ns, w,
+                                                                                     obs)]))
+        return descend(ns, w, lr, [(1.0, j - self.config.u_c)], self.config.actor_tol)
 
     def learn(self, obs: torch.Tensor, u: torch.Tensor, r: torch.Tensor, obs_next: torch.Tensor,
               terminal: torch.Tensor, reset: torch.Tensor, active: torch.Tensor) -> None:
@@ -124,32 +130,14 @@ class ADHDP(Agent):
         reset : ``(R,)`` the trial ends here (failure or time limit); the schedule restarts.
         active : ``(R,)`` runs that learn (finished or diverged runs are frozen).
         """
-        c, critic, actor = self.config, self.nets["critic"], self.nets["actor"]
-        pc, pa = self.params["critic"], self.params["actor"]
-        lc = schedule(c.lr_critic, c.lr_critic_final, c.lr_decay, c.lr_decay_every, self.steps)
-        la = schedule(c.lr_actor, c.lr_actor_final, c.lr_decay, c.lr_decay_every, self.steps)
-        live = (~terminal).to(DTYPE)
-
-        u_next = actor.forward(pa, obs_next[:, None])[0][:, 0]
-        learner = active & ~terminal
-        if self.cycles is not None:
-            self.cycles.critic_step(pc, torch.cat([obs, u], -1), torch.cat([obs_next, u_next], -1),
-                                    r, live, lc, active)
-            self.cycles.actor_step(pa, [pc], obs_next, learner, la)
-            self.steps = torch.where(reset, 0, self.steps + 1)
-            return
-        td_cycles(critic, pc, torch.cat([obs, u], -1), torch.cat([obs_next, u_next], -1), r, live,
-                  c.alpha, c.critic_cycles, c.critic_tol, lc, active)
-
-        for _ in range(c.actor_cycles):
-            ua, cache_a = actor.forward(pa, obs_next[:, None])
-            j, cache_c = critic.forward(pc, torch.cat([obs_next[:, None], ua], -1))
-            e = j - c.u_c
-            need = learner & (0.5 * e[:, 0, 0] ** 2 > c.actor_tol)
-            if not bool(need.any()):
-                break
-            _, gx = critic.backward(pc, cache_c, e * column(need), need_params=False)
-            grads, _ = actor.backward(pa, cache_a, gx[..., self.obs_dim:])
-            step_(pa, grads, la)
-
+        c = self.config
+        live = (~terminal).to(DTYPE).view(-1, 1, 1)
+        u_next = self.act(obs_next)
+        self.loop("critic", "critic", self.critic_cycle,
+                  [torch.cat([obs, u], -1)[:, None], torch.cat([obs_next, u_next], -1)[:, None],
+                   r.view(-1, 1, 1), live, self.rate(c.lr_critic, c.lr_critic_final)],
+                  active, c.critic_cycles)
+        self.loop("actor", "actor", self.actor_cycle,
+                  [obs_next[:, None], self.row("critic"), self.rate(c.lr_actor, c.lr_actor_final)],
+                  active & ~terminal, c.actor_cycles)
         self.steps = torch.where(reset, 0, self.steps + 1)

@@ -1,7 +1,8 @@
 """The Si & Wang cart-pole as a batched balancing task, and its batched torch step.
 
-:class:`CartPole` (and :func:`cartpole_step_torch`, the equations of ``models/cartpole.py`` on
-``(R, 4)`` torch states) is what the registry of :mod:`toolbox.adp.tasks` calls ``cartpole`` and
+:class:`CartPole` (and :func:`cartpole_step_torch`, which integrates
+:func:`toolbox.models.cartpole.dynamics` on ``(R, 4)`` torch states: the equations are written
+once, there) is what the registry of :mod:`toolbox.adp.tasks` calls ``cartpole`` and
 what the MJCF twin (:mod:`toolbox.adp.tasks_mjcf`) extends; a module of its own so that neither
 imports the registry.
 
@@ -16,17 +17,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 
 from toolbox.adp.common import DTYPE
 from toolbox.models import cartpole as cartpole_model
+from toolbox.xp import TORCH, Namespace
 
 
 def cartpole_step_torch(x: torch.Tensor, force: torch.Tensor,
                         p: cartpole_model.CartPoleParams = cartpole_model.DEFAULT,
                         integrator: str = "euler", dt: float | None = None) -> torch.Tensor:
-    """One batched step of the Si & Wang cart-pole, the equations of ``models/cartpole.py``.
+    """One batched step of the Si & Wang cart-pole: ``models/cartpole.py``'s equations on torch.
 
     Parameters
     ----------
@@ -45,15 +48,7 @@ def cartpole_step_torch(x: torch.Tensor, force: torch.Tensor,
     h = p.dt if dt is None else dt
 
     def f(s: torch.Tensor) -> torch.Tensor:
-        th, x_d, th_d = s[:, 1], s[:, 2], s[:, 3]
-        total = p.m_c + p.m
-        sin, cos = torch.sin(th), torch.cos(th)
-        friction = p.mu_c * torch.sign(x_d)
-        th_dd = ((p.g * sin + cos * (-force - p.m * p.l * th_d**2 * sin + friction) / total
-                  - p.mu_p * th_d / (p.m * p.l))
-                 / (p.l * (4.0 / 3.0 - p.m * cos**2 / total)))
-        x_dd = (force + p.m * p.l * (th_d**2 * sin - th_dd * cos) - friction) / total
-        return torch.stack([x_d, th_d, x_dd, th_dd], dim=1)
+        return cartpole_model.dynamics(s.T, force[None], p).T
 
     if integrator == "euler":
         return x + h * f(x)
@@ -131,6 +126,6 @@ class CartPole:
         """The state divided by ``obs_scale``."""
         return x / torch.tensor(self.obs_scale, dtype=DTYPE)
 
-    def reward_grad_u(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        """The failure signal has no gradient in ``u``: zero."""
-        return torch.zeros_like(u)
+    def reward_grad_u(self, obs: Any, u: Any, ns: Namespace = TORCH) -> Any:
+        """The failure signal has no gradient in ``u``: zero (any namespace of :mod:`toolbox.xp`)."""
+        return 0 * u

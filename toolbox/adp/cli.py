@@ -62,9 +62,9 @@ def register(subparsers: Any) -> None:
     sweep.add_argument("--max-steps", type=count, default=None,
                        help="budget of batched steps per cell; runs still learning then count as "
                        "failed, reported as unfinished (default: no budget)")
-    sweep.add_argument("--engine", choices=("torch", "casadi"), default=None,
-                       help="adhdp, nshdp, grhdp: casadi compiles the internal cycles "
-                       "(toolbox.adp.engine_casadi; default: torch)")
+    sweep.add_argument("--engine", choices=("casadi", "torch"), default=None,
+                       help="casadi: the internal cycles compiled (toolbox.adp.engine_casadi, the "
+                       "default); torch: the same source run eagerly (reading, debugging)")
     sweep.add_argument("--jobs", type=int, default=-1, help="parallel cells (-1: every core)")
     sweep.add_argument("--backend", default="loky", help="loky, threading or dask")
     sweep.add_argument("--scheduler", default=None,
@@ -103,7 +103,7 @@ def config_options(args: argparse.Namespace) -> dict[str, Any]:
                 raise ValueError(f"{flag}={value!r} is not allowed; allowed: a finite number > 0")
             options[name] = value
     engine = getattr(args, "engine", None)
-    if engine not in (None, "torch"):
+    if engine is not None:
         check_engine(args.algo, engine)
         options["engine"] = engine
     return options
@@ -114,17 +114,17 @@ def check_engine(algo: str, engine: str) -> None:
 
     Examples
     --------
-    >>> check_engine("hdp-lambda", "casadi")
+    >>> check_engine("hdp-lambda", "cuda")
     Traceback (most recent call last):
     ...
-    ValueError: --engine casadi does not apply to --algo hdp-lambda; allowed with: adhdp, nshdp, grhdp
+    ValueError: --engine 'cuda' is not known; allowed: casadi, torch
     """
     from toolbox.adp.engine_casadi import ALGOS, ENGINES
 
     if engine not in ENGINES:
         raise ValueError(f"--engine {engine!r} is not known; allowed: {', '.join(ENGINES)}")
-    if engine == "casadi" and algo not in ALGOS:
-        raise ValueError(f"--engine casadi does not apply to --algo {algo}; allowed with: "
+    if algo not in ALGOS:
+        raise ValueError(f"--engine does not apply to --algo {algo}; allowed with: "
                          f"{', '.join(ALGOS)}")
 
 
@@ -293,13 +293,13 @@ def sweep_cells(args: argparse.Namespace) -> list[Any]:
         if value is not None and value < 1:
             raise ValueError(f"{flag}={value} is not allowed; allowed: an integer >= 1")
     engine = getattr(args, "engine", None)
-    if engine not in (None, "torch"):
+    if engine is not None:
         for algo in algos:
             check_engine(algo, engine)
 
     def options(algo: str) -> dict[str, Any]:
         out: dict[str, Any] = {"lam": lam} if algo in _LAMBDA_ALGOS else {}
-        return out | ({"engine": engine} if engine not in (None, "torch") else {})
+        return out | ({"engine": engine} if engine is not None else {})
 
     return [Cell(algo, plant=args.plant, noise=noise, runs=args.runs, seed=seed,
                  success_steps=args.success_steps, max_trials=args.max_trials,

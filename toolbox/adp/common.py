@@ -1,20 +1,30 @@
-"""What every ADP agent shares: argument checks, learning-rate schedules, weight updates, faults.
+"""What every ADP agent shares: argument checks, schedules, the learners' template, faults.
 
 An agent holds ``R`` independent runs: every weight tensor has a leading run dimension, every
 per-run quantity (learning rate, step counter, mask) is a tensor of shape ``(R,)``.
+
+:class:`OnlineLearner` is the template of the HDP family: a learner builds its networks
+(:meth:`~OnlineLearner.build`) and writes its internal training loops as *cycle functions*
+``cycle(ns, w, data) -> (w_next, need)`` against :mod:`toolbox.xp`; :meth:`~OnlineLearner.loop`
+runs a cycle function for up to ``cycles`` cycles, per run while ``need`` holds, either eagerly on
+batched torch tensors (``engine="torch"``, autograd) or compiled (``engine="casadi"``, the
+default: :mod:`toolbox.adp.engine_casadi`). Both run the same source.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import torch
 
+from toolbox.adp.engine_casadi import ENGINES, Cycle, check_engine, compiled_loop
 from toolbox.base import DTYPE
 from toolbox.nets import BatchedMLP, Params, Quadratic
+from toolbox.xp import TORCH, Namespace
 
 #: a weight larger than this in magnitude counts as divergence
 EXPLODED = 1e6
@@ -73,9 +83,9 @@ class OnlineTraining:
     critic_tol, actor_tol : a cycle loop stops once ``e^2 / 2`` is below this.
     approximator : ``"mlp"`` (tanh networks) or ``"lq"`` (quadratic critic, linear actor: the
         linear-quadratic check).
-    engine : ``"torch"``, or ``"casadi"``: the internal cycles compiled with CasADi and run only
-        for the runs that still need them (:mod:`toolbox.adp.engine_casadi`; same updates, the
-        weights agree to rounding).
+    engine : ``"casadi"`` (the default: the internal cycles compiled, each run cycling only while
+        it needs to, :mod:`toolbox.adp.engine_casadi`) or ``"torch"`` (the same source run
+        eagerly with autograd: for reading and debugging; the weights agree to rounding).
 
     Examples
     --------
@@ -100,7 +110,7 @@ class OnlineTraining:
     critic_tol: float = 0.05
     actor_tol: float = 0.005
     approximator: str = "mlp"
-    engine: str = "torch"
+    engine: str = ENGINES[0]
 
 
 def check_config(config: Any) -> None:
@@ -131,6 +141,7 @@ def check_config(config: Any) -> None:
     approximator = getattr(config, "approximator", "mlp")
     if approximator not in ("mlp", "lq"):
         raise ValueError(f"approximator={approximator!r} is not known; allowed: mlp, lq")
+    check_engine(getattr(config, "engine", ENGINES[0]))
 
 
 def schedule(start: float, final: float, decay: float, every: int,
@@ -144,21 +155,6 @@ def schedule(start: float, final: float, decay: float, every: int,
     """
     rate = start - decay * torch.div(steps, every, rounding_mode="floor").to(DTYPE)
     return torch.clamp(rate, min=min(final, start))
-
-
-def step_(params: Params, grads: Params, scale: torch.Tensor) -> None:
-    """In place ``w -= scale[run] * grad`` for every weight; ``scale`` is ``(R,)`` (0 = frozen run).
-
-    Examples
-    --------
-    >>> p = {"W": torch.ones(2, 1, dtype=DTYPE)}
-    >>> step_(p, {"W": torch.ones(2, 1, dtype=DTYPE)}, torch.tensor([0.5, 0.0], dtype=DTYPE))
-    >>> p["W"].squeeze(1).tolist()
-    [0.5, 1.0]
-    """
-    for name, grad in grads.items():
-        w = params[name]
-        w.sub_(scale.view(-1, *([1] * (w.dim() - 1))) * grad)
 
 
 def make_critic(approximator: str, runs: int, n_in: int, hidden: int, shortcut: bool,
@@ -295,6 +291,147 @@ class Agent:
                 weights[key] = new.to(DTYPE).clone()
 
 
+def eager_loop(cycle: Cycle, w: torch.Tensor, data: Sequence[torch.Tensor],
+               candidates: torch.Tensor, cycles: int) -> torch.Tensor:
+    """Up to ``cycles`` cycles on batched torch tensors, each run while it still needs them.
+
+    The reading of :class:`~toolbox.adp.engine_casadi.CompiledLoop`: a run stops at its first
+    cycle whose ``need`` is 0 (its later cycles would not move it); gradients by autograd.
+
+    Examples
+    --------
+    >>> def halve(ns, w, data):
+    ...     need = ns.step(0.5 * w * w - 0.01)
+    ...     return w - 0.5 * need * w, need
+    >>> w = torch.tensor([[[1.0]], [[0.05]]], dtype=DTYPE)
+    >>> eager_loop(halve, w, [], torch.tensor([True, True]), 50)[:, 0, 0].tolist()
+    [0.125, 0.05]
+    """
+    go = candidates.clone()
+    for _ in range(cycles):
+        if not bool(go.any()):
+            break
+        with torch.enable_grad():
+            w_next, need = cycle(TORCH, w.detach().requires_grad_(True), data)
+        go = go & (need.detach().reshape(-1) > 0)
+        w = torch.where(go[:, None, None], w_next.detach(), w)
+    return w
+
+
+def td_cycle(ns: Namespace, critic: Any, w: Any, data: Sequence[Any], discount: float,
+             tol: float) -> tuple[Any, Any]:
+    """One of Si & Wang's critic cycles on ``e = discount live J(x_next) - [J(x_prev) - r]``.
+
+    ``data``: the critic inputs ``x_prev``, ``x_next`` ``(1, n)``, the reinforcement ``r``, ``live``
+    (0 where ``x_next`` is a failure: no bootstrap) and the learning rate, each ``(1, 1)``. The
+    step is the semi-gradient one, ``w - lr need (-e) dJ(x_prev)/dw``, ``need = e^2 / 2 > tol``
+    (the target is re-evaluated every cycle).
+
+    Examples
+    --------
+    >>> q = Quadratic(1, 1)
+    >>> one = torch.ones(1, 1, 1, dtype=DTYPE)
+    >>> w = eager_loop(lambda ns, w, d: td_cycle(ns, q, w, d, 0.95, 0.0), 0 * one,
+    ...                [one, one, -one, 0 * one, 0.2 * one], torch.tensor([True]), 200)
+    >>> round(float(w), 6)  # J(x) -> r at a failure
+    -1.0
+    """
+    x_prev, x_next, reward, live, lr = data
+    j_prev = critic.apply(ns, w, x_prev)
+    e = discount * live * critic.apply(ns, w, x_next) - (j_prev - reward)
+    need = ns.step(0.5 * e * e - tol)
+    return w - lr * need * (-e) * ns.gradient(j_prev, w), need
+
+
+def descend(ns: Namespace, w: Any, lr: Any, errors: Sequence[tuple[float, Any]],
+            tol: float) -> tuple[Any, Any]:
+    """One actor cycle: a step on ``sum_i weight_i e_i^2 / 2`` while ``max_i e_i^2 / 2 > tol``.
+
+    ``errors``: ``(weight_i, e_i)``, each ``e_i`` ``(1, 1)`` and a function of ``w`` (ADHDP: one
+    error ``J(x, A(x)) - U_c``; NSHDP: both critics' errors, weighted ``1 - lambda`` and
+    ``lambda``).
+
+    Examples
+    --------
+    >>> w = torch.full((1, 1, 1), 2.0, dtype=DTYPE, requires_grad=True)
+    >>> w_next, need = descend(TORCH, w, 0.5, [(1.0, w - 1.0)], 0.0)
+    >>> float(w_next.detach()), float(need)
+    (1.5, 1.0)
+    """
+    loss, worst = 0.0, None
+    for weight, e in errors:
+        loss = loss + weight * 0.5 * e * e
+        worst = 0.5 * e * e if worst is None else ns.fmax(worst, 0.5 * e * e)
+    need = ns.step(worst - tol)
+    return w - lr * need * ns.gradient(loss, w), need
+
+
+class OnlineLearner(Agent):
+    """The template of the on-line HDP learners: networks, rates, and loops of cycle functions.
+
+    A learner overrides :meth:`build` (its networks), optionally :meth:`setup` (buffers), and
+    writes ``learn`` from :meth:`loop` calls and batched torch code between them. Subclasses set
+    ``config`` fields ``engine`` (see :class:`OnlineTraining`).
+
+    Parameters
+    ----------
+    config : hyper-parameters (a dataclass).
+    obs_dim, act_dim : observation and action sizes.
+    runs : number of runs ``R``.
+    seed : seed of the initial weights.
+    """
+
+    def __init__(self, config: Any, obs_dim: int, act_dim: int, runs: int, seed: int):
+        check_config(config)
+        self.config, self.obs_dim, self.act_dim, self.runs = config, obs_dim, act_dim, runs
+        self.nets = self.build(torch.Generator().manual_seed(seed))
+        self.params = {name: net.init_params() for name, net in self.nets.items()}
+        self.steps = torch.zeros(runs, dtype=torch.long)
+        self.setup()
+
+    def build(self, generator: torch.Generator) -> dict[str, Any]:
+        """The networks by name (hook)."""
+        raise NotImplementedError
+
+    def setup(self) -> None:
+        """Extra per-run state, e.g. a window of transitions (hook; default: none)."""
+
+    def cache_key(self) -> Any:
+        """What, besides the class and the config, the cycle functions' equations depend on."""
+        return (self.obs_dim, self.act_dim)
+
+    def row(self, name: str) -> torch.Tensor:
+        """The weights of network ``name`` as rows ``(R, 1, N)`` (data for another loop)."""
+        return self.nets[name].flat(self.params[name])
+
+    def rate(self, start: float, final: float) -> torch.Tensor:
+        """Si & Wang's schedule at each run's step count, ``(R, 1, 1)``."""
+        c = self.config
+        return schedule(start, final, c.lr_decay, c.lr_decay_every, self.steps).view(-1, 1, 1)
+
+    def loop(self, name: str, net: str, cycle: Cycle, data: Sequence[torch.Tensor],
+             candidates: torch.Tensor, cycles: int) -> None:
+        """Train network ``net`` by up to ``cycles`` cycles of ``cycle`` (in place).
+
+        Parameters
+        ----------
+        name : the loop's name (it keys the compiled function).
+        net : the network whose weights the cycles move.
+        cycle : ``(ns, w, data) -> (w_next, need)``, ``w`` the weight row ``(1, N)``.
+        data : the loop's fixed inputs, each ``(R, rows, cols)``.
+        candidates : ``(R,)`` the runs that may cycle.
+        cycles : the most cycles.
+        """
+        w = self.row(net)
+        if self.config.engine == "torch":
+            w = eager_loop(cycle, w, data, candidates, cycles)
+        else:
+            key = (type(self).__name__, name, repr(self.config), self.cache_key())
+            shapes = [tuple(d.shape[1:]) for d in data]
+            w = compiled_loop(key, cycle, w.shape[-1], shapes, cycles).run(w, data, candidates)
+        self.params[net] = self.nets[net].unflat(w)
+
+
 def column(mask: torch.Tensor) -> torch.Tensor:
     """A ``(R,)`` mask as a float ``(R, 1, 1)`` multiplier.
 
@@ -304,43 +441,3 @@ def column(mask: torch.Tensor) -> torch.Tensor:
     torch.Size([2, 1, 1])
     """
     return mask.to(DTYPE).view(-1, 1, 1)
-
-
-def td_cycles(critic: BatchedMLP | Quadratic, params: Params, x_prev: torch.Tensor,
-              x_next: torch.Tensor, reward: torch.Tensor, live: torch.Tensor, alpha: float,
-              cycles: int, tol: float, lr: torch.Tensor, active: torch.Tensor) -> torch.Tensor:
-    """Si & Wang's internal critic cycles on ``e = alpha J(x_next) live - [J(x_prev) - reward]``.
-
-    Up to ``cycles`` semi-gradient steps on ``J(x_prev)`` (the target is re-evaluated each
-    cycle), each only for the runs whose ``e^2 / 2`` is above ``tol``. Inputs are critic inputs
-    ``(R, n)``; ``live`` is 0 where ``x_next`` is a failure (no bootstrap).
-
-    Returns
-    -------
-    The TD error ``e`` ``(R,)`` before the first cycle.
-
-    Examples
-    --------
-    >>> from toolbox.nets import Quadratic
-    >>> q = Quadratic(1, 1)
-    >>> p = q.init_params()
-    >>> x = torch.ones(1, 1, dtype=DTYPE)
-    >>> e = td_cycles(q, p, x, x, torch.tensor([-1.0], dtype=DTYPE), torch.zeros(1, dtype=DTYPE),
-    ...               0.95, 200, 0.0, torch.tensor([0.2], dtype=DTYPE), torch.tensor([True]))
-    >>> round(float(q.forward(p, x[:, None])[0]), 6)  # J(x) -> r at a failure
-    -1.0
-    """
-    pair = torch.stack([x_prev, x_next], dim=1)
-    first = None
-    for _ in range(cycles):
-        j, cache = critic.forward(params, pair)
-        e = alpha * live * j[:, 1, 0] - (j[:, 0, 0] - reward)
-        first = e if first is None else first
-        need = active & (0.5 * e * e > tol)
-        if not bool(need.any()):
-            break
-        grad_y = torch.zeros_like(j)
-        grad_y[:, 0, 0] = -e
-        grads, _ = critic.backward(params, cache, grad_y)
-        step_(params, grads, lr * need)
-    return first if first is not None else torch.zeros_like(reward)

@@ -25,10 +25,14 @@ Which ``s`` stands in for ``r(t)`` in the critic target: He et al.'s ``s(t) = G(
 The linear-quadratic check (``approximator="lq"``, ``toolbox/experiments/adp_lq.py``): the goal
 network is a quadratic form with affine terms in ``(x, u)``, the critic ``J = [x, u]' H [x, u] +
 h s`` (:class:`GoalCritic`: quadratic in ``(x, u)``, linear in ``s``), the actor linear.
+
+The three loops are cycle functions of :class:`~toolbox.adp.common.OnlineLearner` (compiled by
+default, ``engine="torch"`` eagerly).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,17 +40,15 @@ import torch
 
 from toolbox.adp.common import (
     DTYPE,
-    Agent,
+    OnlineLearner,
     OnlineTraining,
-    check_config,
-    column,
+    descend,
     make_actor,
     make_critic,
-    schedule,
-    step_,
+    td_cycle,
 )
-from toolbox.adp.engine_casadi import make_cycles
 from toolbox.nets import BatchedMLP, Quadratic
+from toolbox.xp import TORCH, Namespace
 
 
 @dataclass(frozen=True)
@@ -97,41 +99,41 @@ class GoalCritic:
         self.runs, self.n_in = runs, n_xu + 1
         self.quadratic = Quadratic(runs, n_xu, generator=generator, dtype=dtype)
         self.dtype = dtype
+        self.n_weights = self.quadratic.n_weights + 1
 
     def init_params(self) -> dict[str, torch.Tensor]:
         """Zero weights ``{"W": (R, n_xu (n_xu + 1) / 2 + 1)}`` (the last one is ``h``)."""
         q = self.quadratic.init_params()["W"]
         return {"W": torch.cat([q, torch.zeros(self.runs, 1, dtype=self.dtype)], 1)}
 
-    def forward(self, params: dict[str, torch.Tensor], x: torch.Tensor) -> tuple[torch.Tensor, Any]:
-        """Outputs ``(R, B, 1)`` for inputs ``(R, B, n_xu + 1)`` (``s`` last), and the cache."""
-        w = params["W"]
-        y, cache = self.quadratic.forward({"W": w[:, :-1]}, x[..., :-1])
-        return y + w[:, None, -1:] * x[..., -1:], (cache, x[..., -1:])
+    def flat(self, params: dict[str, torch.Tensor]) -> torch.Tensor:
+        """The weights as rows ``(R, 1, N)``."""
+        return params["W"][:, None, :]
 
-    def backward(self, params: dict[str, torch.Tensor], cache: Any, grad_y: torch.Tensor,
-                 need_params: bool = True) -> tuple[dict[str, torch.Tensor] | None, torch.Tensor]:
-        """Gradients of ``sum(grad_y * y)``: weights and input (as :class:`Quadratic`).
+    def unflat(self, rows: torch.Tensor) -> dict[str, torch.Tensor]:
+        """:meth:`flat`'s rows back as ``{"W"}``."""
+        return {"W": rows[:, 0, :].clone()}
+
+    def apply(self, ns: Namespace, w: Any, x: Any) -> Any:
+        """``J`` ``(B, 1)`` of inputs ``(B, n_xu + 1)`` (``s`` last), the weights a row ``(1, N)``.
 
         Examples
         --------
-        >>> net = GoalCritic(1, 1)
-        >>> p = {"W": torch.tensor([[2.0, 3.0]], dtype=DTYPE)}
-        >>> y, c = net.forward(p, torch.tensor([[[1.0, 4.0]]], dtype=DTYPE))
-        >>> g, gx = net.backward(p, c, torch.ones_like(y))
-        >>> g["W"].tolist(), gx.tolist()  # d/dW = (x^2, s), d/d(x, s) = (2 W0 x, h)
-        ([[1.0, 4.0]], [[[4.0, 3.0]]])
+        >>> import casadi as ca
+        >>> from toolbox.xp import CASADI
+        >>> float(GoalCritic(1, 1).apply(CASADI, ca.DM([[2.0, 3.0]]), ca.DM([[1.0, 4.0]])))
+        14.0
         """
-        qcache, s = cache
-        w = params["W"]
-        grads, gx = self.quadratic.backward({"W": w[:, :-1]}, qcache, grad_y, need_params)
-        gx = torch.cat([gx, grad_y * w[:, None, -1:]], -1)
-        if need_params:
-            grads = {"W": torch.cat([grads["W"], (grad_y * s).sum(1)], 1)}
-        return grads, gx
+        n, k = self.n_in - 1, self.n_weights - 1
+        return (self.quadratic.apply(ns, ns.cols(w, 0, k), ns.cols(x, 0, n))
+                + ns.cols(x, n) * ns.cols(w, k))
+
+    def forward(self, params: dict[str, torch.Tensor], x: torch.Tensor) -> tuple[torch.Tensor, None]:
+        """Outputs ``(R, B, 1)`` for inputs ``(R, B, n_xu + 1)`` (``s`` last)."""
+        return self.apply(TORCH, self.flat(params), x), None
 
 
-class GrHDP(Agent):
+class GrHDP(OnlineLearner):
     """``runs`` independent GrHDP learners advancing together.
 
     Parameters
@@ -151,31 +153,25 @@ class GrHDP(Agent):
     True
     """
 
-    def __init__(self, config: GrHDPConfig, obs_dim: int, act_dim: int, runs: int, seed: int):
-        check_config(config)
+    def build(self, gen: torch.Generator) -> dict[str, Any]:
+        c, runs = self.config, self.runs
         for name in ("internal_reward", "goal_side"):
-            if getattr(config, name) not in ("next", "prev"):
-                raise ValueError(f"{name}={getattr(config, name)!r} is not known; "
+            if getattr(c, name) not in ("next", "prev"):
+                raise ValueError(f"{name}={getattr(c, name)!r} is not known; "
                                  "allowed: next, prev")
-        self.config, self.obs_dim, self.act_dim, self.runs = config, obs_dim, act_dim, runs
-        gen = torch.Generator().manual_seed(seed)
-        c = config
-        n_xu = obs_dim + act_dim
+        n_xu = self.obs_dim + self.act_dim
         goal = (BatchedMLP(runs, n_xu, c.hidden, 1, shortcut=c.shortcut, out="tanh", init=c.init,
                            slope=c.slope, bias=c.bias, generator=gen, dtype=DTYPE)
                 if c.approximator == "mlp"
                 else Quadratic(runs, n_xu, linear=True, init=0.1, generator=gen, dtype=DTYPE))
-        self.nets = {
+        return {
             "goal": goal,
             "critic": (make_critic(c.approximator, runs, n_xu + 1, c.hidden, c.shortcut, c.init,
                                    gen, c.slope, c.bias) if c.approximator == "mlp"
                        else GoalCritic(runs, n_xu, generator=gen)),
-            "actor": make_actor(c.approximator, runs, obs_dim, act_dim, c.hidden, c.shortcut,
-                                c.init, gen, c.slope, c.bias),
+            "actor": make_actor(c.approximator, runs, self.obs_dim, self.act_dim, c.hidden,
+                                c.shortcut, c.init, gen, c.slope, c.bias),
         }
-        self.params = {name: net.init_params() for name, net in self.nets.items()}
-        self.steps = torch.zeros(runs, dtype=torch.long)
-        self.cycles = make_cycles("grhdp", self)
 
     def value(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """``J(x, u, G(x, u))`` ``(R,)``.
@@ -190,6 +186,35 @@ class GrHDP(Agent):
         s = self.nets["goal"].forward(self.params["goal"], xu)[0]
         return self.nets["critic"].forward(self.params["critic"], torch.cat([xu, s], -1))[0][:, 0, 0]
 
+    def goal_cycle(self, ns: Namespace, w: Any, data: Sequence[Any]) -> tuple[Any, Any]:
+        """The goal network on ``e_f = alpha J(t) - [J(t-1) - r(t)]``, ``s = G(x, u)`` in ``J``.
+
+        ``data``: ``(x, u)`` at ``t-1`` and ``t``, the critic's weights, ``r``, ``live``, the
+        rate. The gradient goes through ``J(t-1)`` (``goal_side="prev"``: ``-e_f dJ(t-1)/dw``)
+        or ``alpha J(t)`` (``"next"``: ``alpha live e_f dJ(t)/dw``).
+        """
+        xu_prev, xu_next, wc, reward, live, lr = data
+        c, goal, critic = self.config, self.nets["goal"], self.nets["critic"]
+        j_prev = critic.apply(ns, wc, ns.cat([xu_prev, goal.apply(ns, w, xu_prev)]))
+        j_next = critic.apply(ns, wc, ns.cat([xu_next, goal.apply(ns, w, xu_next)]))
+        e = c.alpha * live * j_next - (j_prev - reward)
+        need = ns.step(0.5 * e * e - c.goal_tol)
+        grad = (-e * ns.gradient(j_prev, w) if c.goal_side == "prev"
+                else c.alpha * live * e * ns.gradient(j_next, w))
+        return w - lr * need * grad, need
+
+    def critic_cycle(self, ns: Namespace, w: Any, data: Sequence[Any]) -> tuple[Any, Any]:
+        """``e_c = alpha J(t) - [J(t-1) - s(t)]``, the internal reinforcement for ``r``."""
+        return td_cycle(ns, self.nets["critic"], w, data, self.config.alpha,
+                        self.config.critic_tol)
+
+    def actor_cycle(self, ns: Namespace, w: Any, data: Sequence[Any]) -> tuple[Any, Any]:
+        """``e_a = J(x, A(x), G(x, A(x))) - U_c`` through the critic and the goal network."""
+        obs, wg, wc, lr = data
+        xu = ns.cat([obs, self.nets["actor"].apply(ns, w, obs)])
+        j = self.nets["critic"].apply(ns, wc, ns.cat([xu, self.nets["goal"].apply(ns, wg, xu)]))
+        return descend(ns, w, lr, [(1.0, j - self.config.u_c)], self.config.actor_tol)
+
     def learn(self, obs: torch.Tensor, u: torch.Tensor, r: torch.Tensor, obs_next: torch.Tensor,
               terminal: torch.Tensor, reset: torch.Tensor, active: torch.Tensor) -> None:
         """One online step: goal network, critic, actor (each with internal cycles).
@@ -197,78 +222,24 @@ class GrHDP(Agent):
         Parameters are those of :meth:`toolbox.adp.adhdp.ADHDP.learn`.
         """
         c = self.config
-        goal, critic, actor = self.nets["goal"], self.nets["critic"], self.nets["actor"]
-        pg, pc, pa = self.params["goal"], self.params["critic"], self.params["actor"]
-        lr = {k: schedule(start, final, c.lr_decay, c.lr_decay_every, self.steps) for k, start, final
-              in (("critic", c.lr_critic, c.lr_critic_final), ("actor", c.lr_actor,
-                  c.lr_actor_final), ("goal", c.lr_goal, c.lr_critic_final))}
-        live = (~terminal).to(DTYPE)
-        u_next = actor.forward(pa, obs_next[:, None])[0]
-        pair = torch.stack([torch.cat([obs, u], -1), torch.cat([obs_next, u_next[:, 0]], -1)], 1)
-        if self.cycles is not None:
-            self._learn_compiled(pair, r, live, lr, active, active & ~terminal, reset)
-            return
+        live = (~terminal).to(DTYPE).view(-1, 1, 1)
+        r3 = r.view(-1, 1, 1)
+        u_next = self.act(obs_next)
+        pair = torch.stack([torch.cat([obs, u], -1), torch.cat([obs_next, u_next], -1)], 1)
+        self.loop("goal", "goal", self.goal_cycle,
+                  [pair[:, :1], pair[:, 1:], self.row("critic"), r3, live,
+                   self.rate(c.lr_goal, c.lr_critic_final)], active, c.goal_cycles)
 
-        for _ in range(c.goal_cycles):
-            s, cache_g = goal.forward(pg, pair)
-            j, cache_c = critic.forward(pc, torch.cat([pair, s], -1))
-            e = c.alpha * live * j[:, 1, 0] - (j[:, 0, 0] - r)
-            need = active & (0.5 * e * e > c.goal_tol)
-            if not bool(need.any()):
-                break
-            grad_j = torch.zeros_like(j)
-            if c.goal_side == "prev":
-                grad_j[:, 0, 0] = -e
-            else:
-                grad_j[:, 1, 0] = c.alpha * live * e
-            _, gx = critic.backward(pc, cache_c, grad_j, need_params=False)
-            grads, _ = goal.backward(pg, cache_g, gx[..., -1:])
-            step_(pg, grads, lr["goal"] * need)
-
-        s = goal.forward(pg, pair)[0]
+        s = self.nets["goal"].forward(self.params["goal"], pair)[0]
         side = 1 if c.internal_reward == "next" else 0
-        s_next = s[:, side, 0] * live + r * (1 - live)
-        for _ in range(c.critic_cycles):
-            j, cache_c = critic.forward(pc, torch.cat([pair, s], -1))
-            e = c.alpha * live * j[:, 1, 0] - (j[:, 0, 0] - s_next)
-            need = active & (0.5 * e * e > c.critic_tol)
-            if not bool(need.any()):
-                break
-            grad_j = torch.zeros_like(j)
-            grad_j[:, 0, 0] = -e
-            grads, _ = critic.backward(pc, cache_c, grad_j)
-            step_(pc, grads, lr["critic"] * need)
-
-        learner = active & ~terminal
-        for _ in range(c.actor_cycles):
-            ua, cache_a = actor.forward(pa, obs_next[:, None])
-            xu = torch.cat([obs_next[:, None], ua], -1)
-            sa, cache_g = goal.forward(pg, xu)
-            j, cache_c = critic.forward(pc, torch.cat([xu, sa], -1))
-            e = j - c.u_c
-            need = learner & (0.5 * e[:, 0, 0] ** 2 > c.actor_tol)
-            if not bool(need.any()):
-                break
-            _, gx = critic.backward(pc, cache_c, e * column(need), need_params=False)
-            _, gs = goal.backward(pg, cache_g, gx[..., -1:], need_params=False)
-            grad_u = gx[..., self.obs_dim:-1] + gs[..., self.obs_dim:]
-            grads, _ = actor.backward(pa, cache_a, grad_u)
-            step_(pa, grads, lr["actor"])
-        restart = reset if c.restart_schedule else torch.zeros_like(reset)
-        self.steps = torch.where(restart, 0, self.steps + 1)
-
-    def _learn_compiled(self, pair: torch.Tensor, r: torch.Tensor, live: torch.Tensor,
-                        lr: dict[str, torch.Tensor], active: torch.Tensor, learner: torch.Tensor,
-                        reset: torch.Tensor) -> None:
-        """:meth:`learn`'s three loops with the CasADi engine (the same updates)."""
-        c, cycles = self.config, self.cycles
-        pg, pc, pa = self.params["goal"], self.params["critic"], self.params["actor"]
-        cycles.goal_step(pg, pc, pair[:, 0], pair[:, 1], r, live, lr["goal"], active)
-        s = self.nets["goal"].forward(pg, pair)[0]
-        side = 1 if c.internal_reward == "next" else 0
-        s_next = s[:, side, 0] * live + r * (1 - live)
+        s_next = s[:, side:side + 1] * live + r3 * (1 - live)
         x = torch.cat([pair, s], -1)
-        cycles.critic_step(pc, x[:, 0], x[:, 1], s_next, live, lr["critic"], active)
-        cycles.actor_step_grhdp(pa, pg, pc, pair[:, 1, :self.obs_dim], learner, lr["actor"])
+        self.loop("critic", "critic", self.critic_cycle,
+                  [x[:, :1], x[:, 1:], s_next, live, self.rate(c.lr_critic, c.lr_critic_final)],
+                  active, c.critic_cycles)
+
+        self.loop("actor", "actor", self.actor_cycle,
+                  [obs_next[:, None], self.row("goal"), self.row("critic"),
+                   self.rate(c.lr_actor, c.lr_actor_final)], active & ~terminal, c.actor_cycles)
         restart = reset if c.restart_schedule else torch.zeros_like(reset)
         self.steps = torch.where(restart, 0, self.steps + 1)

@@ -10,11 +10,13 @@ modeling", in Handbook of Intelligent Control. ``docs/adp.md`` section 4. Three 
   failure signal, ``-2 R u`` for a quadratic cost).
 
 The learning rates are constant (the model must keep up with the actor); they and the cycles are
-our choices, the dataclass defaults.
+our choices, the dataclass defaults. The three loops are cycle functions of
+:class:`~toolbox.adp.common.OnlineLearner` (compiled by default, ``engine="torch"`` eagerly).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,15 +24,14 @@ import torch
 
 from toolbox.adp.common import (
     DTYPE,
-    Agent,
-    check_config,
-    column,
+    ENGINES,
+    OnlineLearner,
     make_actor,
     make_critic,
-    step_,
-    td_cycles,
+    td_cycle,
 )
 from toolbox.nets import BatchedMLP, Quadratic
+from toolbox.xp import Namespace
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,8 @@ class HDPConfig:
         ``-(x' P_K x + c)`` with the constant ``c = s^2 (tr R + gamma tr B'P_K B) / (1 - gamma)``,
         which a bias-free (even, purely quadratic) critic cannot represent: it inflates ``P``
         instead (by about 60 % in the LQ check, and the gain with it).
+    engine : ``"casadi"`` (compiled, the default) or ``"torch"`` (eager), as
+        :class:`~toolbox.adp.common.OnlineTraining`.
     """
 
     gamma: float = 0.95
@@ -67,9 +70,10 @@ class HDPConfig:
     critic_tol: float = 0.0
     approximator: str = "mlp"
     bias: bool = True
+    engine: str = ENGINES[0]
 
 
-class HDP(Agent):
+class HDP(OnlineLearner):
     """``runs`` independent model-based HDP learners advancing together.
 
     Parameters
@@ -78,7 +82,8 @@ class HDP(Agent):
     obs_dim, act_dim : observation and action sizes.
     runs : number of runs ``R``.
     seed : seed of the initial weights.
-    reward_grad_u : ``(obs, u) -> d r / d u`` of the task (default: zero).
+    reward_grad_u : ``(obs, u, ns) -> d r / d u`` of the task, written against :mod:`toolbox.xp`
+        (default: zero).
 
     Examples
     --------
@@ -88,24 +93,27 @@ class HDP(Agent):
     """
 
     def __init__(self, config: HDPConfig, obs_dim: int, act_dim: int, runs: int, seed: int,
-                 reward_grad_u: Any = None):
-        check_config(config)
-        self.config, self.obs_dim, self.act_dim, self.runs = config, obs_dim, act_dim, runs
+                 reward_grad_u: Callable[..., Any] | None = None):
         self.reward_grad_u = reward_grad_u
-        gen = torch.Generator().manual_seed(seed)
-        c = config
+        super().__init__(config, obs_dim, act_dim, runs, seed)
+
+    def build(self, gen: torch.Generator) -> dict[str, Any]:
+        c, runs, n, m = self.config, self.runs, self.obs_dim, self.act_dim
         lq = c.approximator == "lq"
-        self.nets = {
-            "model": BatchedMLP(runs, obs_dim + act_dim, 0 if lq else c.hidden, obs_dim,
-                                shortcut=True, bias=not lq, init=0.0 if lq else 0.1,
-                                generator=gen, dtype=DTYPE),
-            "critic": (Quadratic(runs, obs_dim, linear=c.bias, generator=gen, dtype=DTYPE)
-                       if lq else make_critic(c.approximator, runs, obs_dim, c.hidden, c.shortcut,
+        return {
+            "model": BatchedMLP(runs, n + m, 0 if lq else c.hidden, n, shortcut=True, bias=not lq,
+                                init=0.0 if lq else 0.1, generator=gen, dtype=DTYPE),
+            "critic": (Quadratic(runs, n, linear=c.bias, generator=gen, dtype=DTYPE)
+                       if lq else make_critic(c.approximator, runs, n, c.hidden, c.shortcut,
                                               c.init, gen, bias=c.bias)),
-            "actor": make_actor(c.approximator, runs, obs_dim, act_dim, c.hidden, c.shortcut,
-                                c.init, gen, bias=c.bias),
+            "actor": make_actor(c.approximator, runs, n, m, c.hidden, c.shortcut, c.init, gen,
+                                bias=c.bias),
         }
-        self.params = {name: net.init_params() for name, net in self.nets.items()}
+
+    def cache_key(self) -> Any:
+        # the actor's equations include the task's reward gradient
+        return (self.obs_dim, self.act_dim, repr(getattr(self.reward_grad_u, "__self__", None)),
+                getattr(self.reward_grad_u, "__qualname__", None))
 
     def value(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """The state value ``V(obs)`` ``(R,)`` (``u`` is not used).
@@ -118,6 +126,28 @@ class HDP(Agent):
         """
         return self.nets["critic"].forward(self.params["critic"], obs[:, None])[0][:, 0, 0]
 
+    def model_cycle(self, ns: Namespace, w: Any, data: Sequence[Any]) -> tuple[Any, Any]:
+        """The model on the squared prediction error ``|M(x, u) - x'|^2 / 2`` (not at a failure)."""
+        xu, obs_next, known, lr = data
+        err = self.nets["model"].apply(ns, w, xu) - obs_next
+        loss = known * ns.sum(0.5 * err * err)
+        return w - lr * ns.gradient(loss, w), ns.ones(known)
+
+    def critic_cycle(self, ns: Namespace, w: Any, data: Sequence[Any]) -> tuple[Any, Any]:
+        """TD(0): ``e = gamma V(x_{t+1}) - [V(x_t) - r_t]`` (Si & Wang's cycle)."""
+        return td_cycle(ns, self.nets["critic"], w, data, self.config.gamma,
+                        self.config.critic_tol)
+
+    def actor_cycle(self, ns: Namespace, w: Any, data: Sequence[Any]) -> tuple[Any, Any]:
+        """Ascent on ``Q(x, u) = r(x, u) + gamma V(M(x, u))`` through the critic and the model."""
+        obs, wm, wc, known, lr = data
+        u = self.nets["actor"].apply(ns, w, obs)
+        v = self.nets["critic"].apply(ns, wc, self.nets["model"].apply(ns, wm, ns.cat([obs, u])))
+        grad = self.config.gamma * ns.gradient(v, w)
+        if self.reward_grad_u is not None:
+            grad = grad + ns.jtimes(u, w, self.reward_grad_u(obs, u, ns=ns))
+        return w + lr * known * grad, ns.ones(known)
+
     def learn(self, obs: torch.Tensor, u: torch.Tensor, r: torch.Tensor, obs_next: torch.Tensor,
               terminal: torch.Tensor, reset: torch.Tensor, active: torch.Tensor) -> None:
         """One online step: model, critic, actor.
@@ -125,28 +155,14 @@ class HDP(Agent):
         Parameters are those of :meth:`toolbox.adp.adhdp.ADHDP.learn`.
         """
         c = self.config
-        model, critic, actor = self.nets["model"], self.nets["critic"], self.nets["actor"]
-        pm, pc, pa = self.params["model"], self.params["critic"], self.params["actor"]
-        scale = active.to(DTYPE)
-        known = active & ~terminal
-        xu = torch.cat([obs, u], -1)[:, None]
-        for _ in range(c.model_cycles):
-            pred, cache = model.forward(pm, xu)
-            grads, _ = model.backward(pm, cache, (pred - obs_next[:, None]) * column(known))
-            step_(pm, grads, c.lr_model * scale)
-
-        td_cycles(critic, pc, obs, obs_next, r, (~terminal).to(DTYPE), c.gamma, c.critic_cycles,
-                  c.critic_tol, c.lr_critic * scale, active)
-
-        for _ in range(c.actor_cycles):
-            ua, cache_a = actor.forward(pa, obs_next[:, None])
-            pred, cache_m = model.forward(pm, torch.cat([obs_next[:, None], ua], -1))
-            _, cache_v = critic.forward(pc, pred)
-            _, gv = critic.backward(pc, cache_v, torch.ones(pred.shape[0], 1, 1, dtype=DTYPE),
-                                    need_params=False)
-            _, gm = model.backward(pm, cache_m, c.gamma * gv, need_params=False)
-            grad_q = gm[..., self.obs_dim:]
-            if self.reward_grad_u is not None:
-                grad_q = grad_q + self.reward_grad_u(obs_next, ua[:, 0])[:, None]
-            grads, _ = actor.backward(pa, cache_a, -grad_q * column(known))
-            step_(pa, grads, c.lr_actor * scale)
+        known = (~terminal).to(DTYPE).view(-1, 1, 1)
+        rate = torch.ones(self.runs, 1, 1, dtype=DTYPE)
+        self.loop("model", "model", self.model_cycle,
+                  [torch.cat([obs, u], -1)[:, None], obs_next[:, None], known, c.lr_model * rate],
+                  active, c.model_cycles)
+        self.loop("critic", "critic", self.critic_cycle,
+                  [obs[:, None], obs_next[:, None], r.view(-1, 1, 1), known, c.lr_critic * rate],
+                  active, c.critic_cycles)
+        self.loop("actor", "actor", self.actor_cycle,
+                  [obs_next[:, None], self.row("model"), self.row("critic"), known,
+                   c.lr_actor * rate], active, c.actor_cycles)

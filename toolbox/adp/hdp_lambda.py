@@ -15,17 +15,22 @@ different times learn at different times; the others are masked.
 
 ``lam = 0`` with ``window = 1`` is online one-step action-dependent HDP (ADHDP without the
 internal cycles). The window, epochs and learning rates are our choices (paper IV gives none
-that survive in the front matter); they are the dataclass defaults.
+that survive in the front matter); they are the dataclass defaults. The two loops are cycle
+functions of :class:`~toolbox.adp.common.OnlineLearner` (compiled by default, ``engine="torch"``
+eagerly); the returns are batched torch code before them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 
-from toolbox.adp.common import DTYPE, Agent, check_config, make_actor, make_critic, step_
+from toolbox.adp.common import DTYPE, ENGINES, OnlineLearner, make_actor, make_critic
 from toolbox.adp.returns import lambda_returns
+from toolbox.xp import Namespace
 
 
 @dataclass(frozen=True)
@@ -42,6 +47,8 @@ class HDPLambdaConfig:
     critic_epochs, actor_epochs : full-batch gradient steps per batch.
     lr_critic, lr_actor : learning rates of those steps.
     approximator : ``"mlp"`` or ``"lq"``.
+    engine : ``"casadi"`` (compiled, the default) or ``"torch"`` (eager), as
+        :class:`~toolbox.adp.common.OnlineTraining`.
     """
 
     gamma: float = 0.95
@@ -58,9 +65,10 @@ class HDPLambdaConfig:
     lr_critic: float = 0.3
     lr_actor: float = 0.3
     approximator: str = "mlp"
+    engine: str = ENGINES[0]
 
 
-class HDPLambda(Agent):
+class HDPLambda(OnlineLearner):
     """``runs`` independent HDP(lambda) learners advancing together.
 
     Parameters
@@ -82,26 +90,34 @@ class HDPLambda(Agent):
     [0, 0]
     """
 
-    def __init__(self, config: HDPLambdaConfig, obs_dim: int, act_dim: int, runs: int,
-                 seed: int):
-        check_config(config)
-        self.config, self.obs_dim, self.act_dim, self.runs = config, obs_dim, act_dim, runs
-        gen = torch.Generator().manual_seed(seed)
-        c = config
-        self.nets = {
-            "critic": make_critic(c.approximator, runs, obs_dim + act_dim, c.hidden, c.shortcut,
-                                  c.init, gen, c.slope, c.bias),
-            "actor": make_actor(c.approximator, runs, obs_dim, act_dim, c.hidden, c.shortcut,
-                                c.init, gen, c.slope, c.bias),
-        }
-        self.params = {name: net.init_params() for name, net in self.nets.items()}
-        w = c.window
-        self.buf = {"obs": torch.zeros(runs, w, obs_dim, dtype=DTYPE),
-                    "u": torch.zeros(runs, w, act_dim, dtype=DTYPE),
+    def build(self, gen: torch.Generator) -> dict[str, Any]:
+        c, n, m = self.config, self.obs_dim, self.act_dim
+        return {"critic": make_critic(c.approximator, self.runs, n + m, c.hidden, c.shortcut,
+                                      c.init, gen, c.slope, c.bias),
+                "actor": make_actor(c.approximator, self.runs, n, m, c.hidden, c.shortcut,
+                                    c.init, gen, c.slope, c.bias)}
+
+    def setup(self) -> None:
+        w, runs = self.config.window, self.runs
+        self.buf = {"obs": torch.zeros(runs, w, self.obs_dim, dtype=DTYPE),
+                    "u": torch.zeros(runs, w, self.act_dim, dtype=DTYPE),
                     "r": torch.zeros(runs, w, dtype=DTYPE),
-                    "obs_next": torch.zeros(runs, w, obs_dim, dtype=DTYPE),
+                    "obs_next": torch.zeros(runs, w, self.obs_dim, dtype=DTYPE),
                     "terminal": torch.zeros(runs, w, dtype=torch.bool)}
         self.count = torch.zeros(runs, dtype=torch.long)
+
+    def critic_cycle(self, ns: Namespace, w: Any, data: Sequence[Any]) -> tuple[Any, Any]:
+        """A full-batch step on ``sum_t weight_t (J(x_t, u_t) - R_t)^2 / 2`` (returns fixed)."""
+        xu, target, weight, lr = data
+        e = self.nets["critic"].apply(ns, w, xu) - target
+        return w - lr * ns.gradient(ns.sum_rows(weight * 0.5 * e * e), w), ns.ones(lr)
+
+    def actor_cycle(self, ns: Namespace, w: Any, data: Sequence[Any]) -> tuple[Any, Any]:
+        """A full-batch step on ``sum_t weight_t e_a^2 / 2``, ``e_a = J(x_t, A(x_t)) - U_c``."""
+        obs, wc, weight, lr = data
+        xu = ns.cat([obs, self.nets["actor"].apply(ns, w, obs)])
+        e = self.nets["critic"].apply(ns, wc, xu) - self.config.u_c
+        return w - lr * ns.gradient(ns.sum_rows(weight * 0.5 * e * e), w), ns.ones(lr)
 
     def learn(self, obs: torch.Tensor, u: torch.Tensor, r: torch.Tensor, obs_next: torch.Tensor,
               terminal: torch.Tensor, reset: torch.Tensor, active: torch.Tensor) -> None:
@@ -121,26 +137,17 @@ class HDPLambda(Agent):
             self.count = torch.where(due, 0, self.count)
 
     def _learn_batch(self, due: torch.Tensor) -> None:
-        c, critic, actor = self.config, self.nets["critic"], self.nets["actor"]
-        pc, pa = self.params["critic"], self.params["actor"]
-        b = self.buf
+        c, b = self.config, self.buf
         count = torch.where(due, self.count, 0)
         valid = (torch.arange(c.window)[None] < count[:, None]).to(DTYPE)
         weight = (valid / count.clamp(min=1)[:, None].to(DTYPE))[..., None]
-        scale = due.to(DTYPE)
-
-        u_next = actor.forward(pa, b["obs_next"])[0]
-        v_next = critic.forward(pc, torch.cat([b["obs_next"], u_next], -1))[0][..., 0]
+        u_next = self.nets["actor"].forward(self.params["actor"], b["obs_next"])[0]
+        v_next = self.nets["critic"].forward(self.params["critic"],
+                                             torch.cat([b["obs_next"], u_next], -1))[0][..., 0]
         target = lambda_returns(b["r"], v_next, b["terminal"], count, c.gamma, c.lam)
-        xu = torch.cat([b["obs"], b["u"]], -1)
-        for _ in range(c.critic_epochs):
-            j, cache = critic.forward(pc, xu)
-            grads, _ = critic.backward(pc, cache, (j - target[..., None]) * weight)
-            step_(pc, grads, c.lr_critic * scale)
-
-        for _ in range(c.actor_epochs):
-            ua, cache_a = actor.forward(pa, b["obs"])
-            j, cache_c = critic.forward(pc, torch.cat([b["obs"], ua], -1))
-            _, gx = critic.backward(pc, cache_c, (j - c.u_c) * weight, need_params=False)
-            grads, _ = actor.backward(pa, cache_a, gx[..., self.obs_dim:])
-            step_(pa, grads, c.lr_actor * scale)
+        one = torch.ones(self.runs, 1, 1, dtype=DTYPE)
+        self.loop("critic", "critic", self.critic_cycle,
+                  [torch.cat([b["obs"], b["u"]], -1), target[..., None], weight,
+                   c.lr_critic * one], due, c.critic_epochs)
+        self.loop("actor", "actor", self.actor_cycle,
+                  [b["obs"], self.row("critic"), weight, c.lr_actor * one], due, c.actor_epochs)

@@ -14,29 +14,30 @@ Al-Dabooni & Wunsch, "Online model-free n-step HDP with stability analysis" (pap
   ``e*_a = J*(x, A(x)) - U_c``: the two back-propagated paths weighted by lambda.
 
 The learning-rate schedule and internal cycles are Si & Wang's (as in
-:mod:`toolbox.adp.adhdp`); ``n_steps`` (10) is our choice.
+:mod:`toolbox.adp.adhdp`); ``n_steps`` (10) is our choice. The three loops are cycle functions of
+:class:`~toolbox.adp.common.OnlineLearner` (compiled by default, ``engine="torch"`` eagerly); the
+window and the lambda-returns are batched torch code between them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 
 from toolbox.adp.common import (
     DTYPE,
-    Agent,
+    OnlineLearner,
     OnlineTraining,
-    check_config,
-    column,
+    descend,
     make_actor,
     make_critic,
-    schedule,
-    step_,
-    td_cycles,
+    td_cycle,
 )
-from toolbox.adp.engine_casadi import make_cycles
 from toolbox.adp.returns import lambda_returns
+from toolbox.xp import Namespace
 
 
 @dataclass(frozen=True)
@@ -56,7 +57,7 @@ class NSHDPConfig(OnlineTraining):
     n_steps: int = 10
 
 
-class NSHDP(Agent):
+class NSHDP(OnlineLearner):
     """``runs`` independent NSHDP(lambda) learners advancing together.
 
     Parameters
@@ -77,29 +78,50 @@ class NSHDP(Agent):
     [1, 1]
     """
 
-    def __init__(self, config: NSHDPConfig, obs_dim: int, act_dim: int, runs: int, seed: int):
-        check_config(config)
-        self.config, self.obs_dim, self.act_dim, self.runs = config, obs_dim, act_dim, runs
-        gen = torch.Generator().manual_seed(seed)
-        c = config
-        n_in = obs_dim + act_dim
-        self.nets = {
-            "critic": make_critic(c.approximator, runs, n_in, c.hidden, c.shortcut, c.init, gen,
+    def build(self, gen: torch.Generator) -> dict[str, Any]:
+        c, runs, n = self.config, self.runs, self.obs_dim + self.act_dim
+        return {
+            "critic": make_critic(c.approximator, runs, n, c.hidden, c.shortcut, c.init, gen,
                                   c.slope, c.bias),
-            "critic_lambda": make_critic(c.approximator, runs, n_in, c.hidden, c.shortcut, c.init,
+            "critic_lambda": make_critic(c.approximator, runs, n, c.hidden, c.shortcut, c.init,
                                          gen, c.slope, c.bias),
-            "actor": make_actor(c.approximator, runs, obs_dim, act_dim, c.hidden, c.shortcut,
-                                c.init, gen, c.slope, c.bias),
+            "actor": make_actor(c.approximator, runs, self.obs_dim, self.act_dim, c.hidden,
+                                c.shortcut, c.init, gen, c.slope, c.bias),
         }
-        self.params = {name: net.init_params() for name, net in self.nets.items()}
-        n = c.n_steps
-        self.buf = {"xu": torch.zeros(runs, n, n_in, dtype=DTYPE),
+
+    def setup(self) -> None:
+        n, runs = self.config.n_steps, self.runs
+        self.buf = {"xu": torch.zeros(runs, n, self.obs_dim + self.act_dim, dtype=DTYPE),
                     "r": torch.zeros(runs, n, dtype=DTYPE),
-                    "obs_next": torch.zeros(runs, n, obs_dim, dtype=DTYPE),
+                    "obs_next": torch.zeros(runs, n, self.obs_dim, dtype=DTYPE),
                     "terminal": torch.zeros(runs, n, dtype=torch.bool)}
         self.count = torch.zeros(runs, dtype=torch.long)
-        self.steps = torch.zeros(runs, dtype=torch.long)
-        self.cycles = make_cycles("nshdp", self)
+
+    def critic_cycle(self, ns: Namespace, w: Any, data: Sequence[Any]) -> tuple[Any, Any]:
+        """CN(0): ``e0 = gamma J0(x_{t+1}, A(x_{t+1})) - [J0(x_t, u_t) - r_t]`` (semi-gradient)."""
+        return td_cycle(ns, self.nets["critic"], w, data, self.config.gamma,
+                        self.config.critic_tol)
+
+    def window_cycle(self, ns: Namespace, w: Any, data: Sequence[Any]) -> tuple[Any, Any]:
+        """CN(lambda) on the window: ``e_k = (Jl(xu_k) - R_k) s_k`` toward the fixed returns.
+
+        ``data``: the window's inputs ``(n, n_in)``, returns ``R_k``, sample marks ``s_k`` and
+        weights (each ``(n, 1)``), the rate. A step on ``sum_k weight_k e_k^2 / 2`` while
+        ``max_k e_k^2 / 2 > critic_tol``.
+        """
+        xu, target, samples, weight, lr = data
+        e = (self.nets["critic_lambda"].apply(ns, w, xu) - target) * samples
+        need = ns.step(ns.max(ns.T(0.5 * e * e)) - self.config.critic_tol)
+        return w - lr * need * ns.gradient(ns.sum_rows(weight * 0.5 * e * e), w), need
+
+    def actor_cycle(self, ns: Namespace, w: Any, data: Sequence[Any]) -> tuple[Any, Any]:
+        """``e*_a = J*(x, A(x)) - U_c`` of both critics, the paths weighted ``1 - lambda``, ``lambda``."""
+        obs, w0, wl, lr = data
+        c = self.config
+        xu = ns.cat([obs, self.nets["actor"].apply(ns, w, obs)])
+        e0 = self.nets["critic"].apply(ns, w0, xu) - c.u_c
+        el = self.nets["critic_lambda"].apply(ns, wl, xu) - c.u_c
+        return descend(ns, w, lr, [(1 - c.lam, e0), (c.lam, el)], c.actor_tol)
 
     def learn(self, obs: torch.Tensor, u: torch.Tensor, r: torch.Tensor, obs_next: torch.Tensor,
               terminal: torch.Tensor, reset: torch.Tensor, active: torch.Tensor) -> None:
@@ -107,21 +129,15 @@ class NSHDP(Agent):
 
         Parameters are those of :meth:`toolbox.adp.adhdp.ADHDP.learn`.
         """
-        c, actor = self.config, self.nets["actor"]
-        pa = self.params["actor"]
-        lc = schedule(c.lr_critic, c.lr_critic_final, c.lr_decay, c.lr_decay_every, self.steps)
-        la = schedule(c.lr_actor, c.lr_actor_final, c.lr_decay, c.lr_decay_every, self.steps)
-        live = (~terminal).to(DTYPE)
+        c = self.config
+        lc = self.rate(c.lr_critic, c.lr_critic_final)
+        la = self.rate(c.lr_actor, c.lr_actor_final)
+        live = (~terminal).to(DTYPE).view(-1, 1, 1)
         xu = torch.cat([obs, u], -1)
-
-        u_next = actor.forward(pa, obs_next[:, None])[0][:, 0]
-        if self.cycles is not None:
-            self.cycles.critic_step(self.params["critic"], xu, torch.cat([obs_next, u_next], -1),
-                                    r, live, lc, active)
-        else:
-            td_cycles(self.nets["critic"], self.params["critic"], xu,
-                      torch.cat([obs_next, u_next], -1), r, live, c.gamma, c.critic_cycles,
-                      c.critic_tol, lc, active)
+        u_next = self.act(obs_next)
+        self.loop("critic", "critic", self.critic_cycle,
+                  [xu[:, None], torch.cat([obs_next, u_next], -1)[:, None], r.view(-1, 1, 1),
+                   live, lc], active, c.critic_cycles)
 
         self._push(active, xu, r, obs_next, terminal)
         full = active & ~reset & (self.count >= c.n_steps)
@@ -133,7 +149,9 @@ class NSHDP(Agent):
             self._learn_lambda(samples, lc)
         self.count = torch.where(reset, 0, self.count)
 
-        self._learn_actor(obs_next, active & ~terminal, la)
+        self.loop("actor", "actor", self.actor_cycle,
+                  [obs_next[:, None], self.row("critic"), self.row("critic_lambda"), la],
+                  active & ~terminal, c.actor_cycles)
         self.steps = torch.where(reset, 0, self.steps + 1)
 
     def _push(self, active: torch.Tensor, xu: torch.Tensor, r: torch.Tensor,
@@ -153,49 +171,15 @@ class NSHDP(Agent):
         self.count = torch.where(active, torch.clamp(self.count + 1, max=n), self.count)
 
     def _learn_lambda(self, samples: torch.Tensor, lr: torch.Tensor) -> None:
-        """Critic-cycle steps of CN(lambda) on the marked window entries toward their returns."""
+        """CN(lambda)'s cycles on the marked window entries toward their lambda-returns."""
         c, critic, actor = self.config, self.nets["critic_lambda"], self.nets["actor"]
-        pc, b = self.params["critic_lambda"], self.buf
+        b = self.buf
         u_next = actor.forward(self.params["actor"], b["obs_next"])[0]
-        v_next = critic.forward(pc, torch.cat([b["obs_next"], u_next], -1))[0][..., 0]
+        v_next = critic.forward(self.params["critic_lambda"],
+                                torch.cat([b["obs_next"], u_next], -1))[0][..., 0]
         target = lambda_returns(b["r"], v_next, b["terminal"], self.count, c.gamma, c.lam)
         weight = samples.to(DTYPE)
-        weight = (weight / weight.sum(1, keepdim=True).clamp(min=1))[..., None]
-        if self.cycles is not None:
-            self.cycles.window_step(pc, b["xu"], target, samples, weight[..., 0], lr)
-            return
-        runs = samples.any(1)
-        for _ in range(c.critic_cycles):
-            j, cache = critic.forward(pc, b["xu"])
-            e = (j[..., 0] - target) * samples
-            need = runs & (0.5 * (e * e).max(1).values > c.critic_tol)
-            if not bool(need.any()):
-                break
-            grads, _ = critic.backward(pc, cache, e[..., None] * weight)
-            step_(pc, grads, lr * need)
-
-    def _learn_actor(self, obs: torch.Tensor, learner: torch.Tensor, lr: torch.Tensor) -> None:
-        """Actor cycles through both critics, the paths weighted ``1 - lambda`` and ``lambda``."""
-        c, actor = self.config, self.nets["actor"]
-        pa = self.params["actor"]
-        if self.cycles is not None:
-            self.cycles.actor_step(pa, [self.params["critic"], self.params["critic_lambda"]], obs,
-                                   learner, lr)
-            return
-        for _ in range(c.actor_cycles):
-            ua, cache_a = actor.forward(pa, obs[:, None])
-            xu = torch.cat([obs[:, None], ua], -1)
-            grad_u = torch.zeros_like(ua)
-            worst = torch.zeros(obs.shape[0], dtype=DTYPE)
-            for name, weight in (("critic", 1 - c.lam), ("critic_lambda", c.lam)):
-                net, pc = self.nets[name], self.params[name]
-                j, cache_c = net.forward(pc, xu)
-                e = j - c.u_c
-                worst = torch.maximum(worst, 0.5 * e[:, 0, 0] ** 2)
-                _, gx = net.backward(pc, cache_c, weight * e, need_params=False)
-                grad_u = grad_u + gx[..., self.obs_dim:]
-            need = learner & (worst > c.actor_tol)
-            if not bool(need.any()):
-                break
-            grads, _ = actor.backward(pa, cache_a, grad_u * column(need))
-            step_(pa, grads, lr)
+        weight = weight / weight.sum(1, keepdim=True).clamp(min=1)
+        self.loop("window", "critic_lambda", self.window_cycle,
+                  [b["xu"], target[..., None], samples.to(DTYPE)[..., None], weight[..., None],
+                   lr], samples.any(1), c.critic_cycles)

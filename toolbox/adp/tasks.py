@@ -18,11 +18,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+import casadi as ca
 import numpy as np
 import torch
 
 from toolbox.adp.cartpole_task import CartPole, cartpole_step_torch
 from toolbox.adp.common import DTYPE
+from toolbox.xp import TORCH, Namespace
 
 __all__ = ["KNOWN", "LAZY", "REGISTRY", "CartPole", "Entry", "LinearQuadratic", "Task",
            "cartpole_step_torch", "entry", "make", "register"]
@@ -56,8 +58,8 @@ class Task(Protocol):
     def observe(self, x: torch.Tensor) -> torch.Tensor:
         """The agents' view ``(R, obs_dim)`` of the states (noise is added by the runner)."""
 
-    def reward_grad_u(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        """``d r / d u`` (model-based HDP's actor needs it)."""
+    def reward_grad_u(self, obs: Any, u: Any, ns: Namespace = TORCH) -> Any:
+        """``d r / d u`` (model-based HDP's actor needs it), in the namespace ``ns``."""
 
 
 @dataclass
@@ -115,9 +117,10 @@ class LinearQuadratic:
         """The state itself."""
         return x
 
-    def reward_grad_u(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        """``-2 R u``."""
-        return -2 * u @ self.R
+    def reward_grad_u(self, obs: Any, u: Any, ns: Namespace = TORCH) -> Any:
+        """``-2 R u`` (in the namespace ``ns`` of :mod:`toolbox.xp`)."""
+        r = self.R if ns is TORCH else ca.DM(self.R.numpy())
+        return -2 * ns.matmul(u, r)
 
     def lqr(self, gamma: float) -> tuple[np.ndarray, np.ndarray]:
         """Discounted LQR gain ``K`` (``u = -K x``) and Riccati matrix ``P`` (value ``-x'Px``).

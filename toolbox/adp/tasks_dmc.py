@@ -33,6 +33,7 @@ from dm_control import suite
 from dm_control.rl import control
 
 from toolbox.adp.common import DTYPE
+from toolbox.xp import TORCH, Namespace
 
 
 class DMCTask:
@@ -145,12 +146,12 @@ class DMCTask:
                                         for v in obs.values()]))
         return torch.as_tensor(np.stack(rows), dtype=DTYPE)
 
-    def reward_grad_u(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    def reward_grad_u(self, obs: Any, u: Any, ns: Namespace = TORCH) -> Any:
         """Not available from observations (the suite reward depends on the full state): zero.
 
         Model-based HDP (``--algo hdp``) uses it; the model-free family does not.
         """
-        return torch.zeros_like(u)
+        return 0 * u
 
 
 def make_dmc(name: str = "dmc:cartpole-balance", **options: Any) -> DMCTask:

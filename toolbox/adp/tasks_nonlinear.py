@@ -31,6 +31,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import torch
@@ -38,6 +39,7 @@ from scipy import ndimage
 
 from toolbox.adp.common import DTYPE
 from toolbox.models import nonlinear2 as model
+from toolbox.xp import TORCH, Namespace
 
 
 @dataclass(frozen=True)
@@ -242,10 +244,10 @@ class Nonlinear2Task:
         """``x / domain``."""
         return x / self.domain
 
-    def reward_grad_u(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        """``-2 r u_max^2 u`` inside ``[-1, 1]``, zero where the command is clipped."""
-        inside = (u.abs() <= 1.0).to(DTYPE)
-        return -2 * self.params.r * self.u_max**2 * u * inside
+    def reward_grad_u(self, obs: Any, u: Any, ns: Namespace = TORCH) -> Any:
+        """``-2 r u_max^2 u`` inside ``[-1, 1]``, zero where the command is clipped (any ``ns``)."""
+        grad = -2 * self.params.r * self.u_max**2 * u
+        return ns.where(ns.abs(u) <= 1.0, grad, 0 * grad)
 
     def evaluation_states(self, points: int = 21) -> torch.Tensor:
         """A ``points x points`` grid over ``[-domain, domain]^2``, ``(points^2, 2)``."""

@@ -12,8 +12,8 @@ torch.Size([2, 3, 4])
 
 from toolbox.nets.base import BatchedNet, MLPNet
 from toolbox.nets.fuzzy import FNN, RNF, TSRNF
-from toolbox.nets.mlp import BatchedMLP, Cache, Params, Quadratic
+from toolbox.nets.mlp import BatchedMLP, Params, Quadratic
 from toolbox.nets.registry import KINDS, make_net, net_options
 
-__all__ = ["FNN", "KINDS", "RNF", "TSRNF", "BatchedMLP", "BatchedNet", "Cache", "MLPNet", "Params",
+__all__ = ["FNN", "KINDS", "RNF", "TSRNF", "BatchedMLP", "BatchedNet", "MLPNet", "Params",
            "Quadratic", "make_net", "net_options"]

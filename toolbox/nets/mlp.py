@@ -1,13 +1,14 @@
 """Batched three-layer tanh MLPs (with Werbos' input-to-output shortcut) and quadratic approximators.
 
 Every weight tensor has a leading *run* dimension ``R``: ``R`` independent networks evaluate and
-learn together in one tensor operation (``torch.bmm``), which is how the ADP algorithms advance 100
-independent runs at once. Inputs are ``(R, B, n_in)`` (``B`` samples per run), outputs
-``(R, B, n_out)``.
+learn together in one tensor operation, which is how the ADP algorithms advance 100 independent
+runs at once. Inputs are ``(R, B, n_in)`` (``B`` samples per run), outputs ``(R, B, n_out)``.
 
-Gradients are written out (backpropagation through one hidden layer), not taken by autograd: for
-tensors this small the autograd bookkeeping costs more than the arithmetic. ``tests/test_adp_nets.py``
-holds :meth:`BatchedMLP.backward` and :meth:`Quadratic.backward` against ``torch.autograd``.
+The forward passes are written once, against the array namespace of :mod:`toolbox.xp`
+(:func:`mlp_forward`, :func:`quadratic_forward`): torch evaluates them on batched tensors and
+differentiates them with :mod:`torch.autograd`; CasADi traces them for one run and differentiates
+them algorithmically (the compiled learners of :mod:`toolbox.adp.engine_casadi`). A learner sees a
+network's weights as one flat row per run (:meth:`BatchedMLP.flat`, :meth:`BatchedMLP.apply`).
 
 The network of the seed (paper IV Figs. 2-3, paper V Figs. 2-4, after Werbos' generalised MLP):
 inputs -> tanh hidden layer -> output, and, with ``shortcut=True``, the output also sees the inputs
@@ -17,21 +18,70 @@ the linear-quadratic check).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import Any
 
 import torch
+
+from toolbox.xp import TORCH, Namespace
 
 Params = dict[str, torch.Tensor]
 
 
-@dataclass
-class Cache:
-    """What a forward pass keeps for its backward pass."""
+def mlp_forward(ns: Namespace, w1: Any, w2: Any, x: Any, *, n_hidden: int, shortcut: bool,
+                bias: bool, out: str, slope: float) -> Any:
+    """``out(W2' [tanh(slope W1' [x, 1]), [x, 1] | 1])``: the three-layer network, any namespace.
 
-    x: torch.Tensor
-    hidden: torch.Tensor | None
-    z: torch.Tensor | None
-    y: torch.Tensor
+    Parameters
+    ----------
+    ns : the array namespace (:data:`toolbox.xp.TORCH` or :data:`toolbox.xp.CASADI`).
+    w1, w2 : ``(n_in + bias, n_hidden)`` and ``(n_z, n_out)`` weights (torch: leading run axes).
+    x : ``(B, n_in)`` inputs.
+    n_hidden, shortcut, bias, out, slope : the layout (as :class:`BatchedMLP`).
+
+    Returns
+    -------
+    ``(B, n_out)`` outputs.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from toolbox.xp import CASADI
+    >>> y = mlp_forward(CASADI, ca.DM.zeros(2, 0), ca.DM([[1.0], [2.0]]), ca.DM([[1.0, 1.0]]),
+    ...                 n_hidden=0, shortcut=True, bias=False, out="linear", slope=1.0)
+    >>> float(y)
+    3.0
+    """
+    xa = ns.cat([x, ns.ones(x, 1)]) if bias else x
+    parts = []
+    if n_hidden:
+        parts.append(ns.tanh(slope * ns.matmul(xa, w1)))
+    if shortcut:
+        parts.append(xa)
+    elif bias:
+        parts.append(ns.cols(xa, xa.shape[-1] - 1))
+    z = ns.cat(parts) if len(parts) > 1 else parts[0]
+    y = ns.matmul(z, w2)
+    return ns.tanh(slope * y) if out == "tanh" else y
+
+
+def quadratic_forward(ns: Namespace, w: Any, x: Any, *, linear: bool) -> Any:
+    """``[x, 1]' S [x, 1]`` with ``S`` from the upper-triangle weights ``w`` ``(1, n (n+1) / 2)``.
+
+    The form is ``sum_{i <= j} w_ij x_i x_j``: :meth:`Quadratic.matrix`'s ``S = (U + U') / 2``.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from toolbox.xp import CASADI
+    >>> float(quadratic_forward(CASADI, ca.DM([[1.0, 0.0, 1.0]]), ca.DM([[1.0, 2.0]]),
+    ...                         linear=False))
+    5.0
+    """
+    xa = ns.cat([x, ns.ones(x, 1)]) if linear else x
+    n = xa.shape[-1]
+    rows = [i for i in range(n) for _ in range(i, n)]
+    cols = [j for i in range(n) for j in range(i, n)]
+    return ns.matmul(ns.take(xa, rows) * ns.take(xa, cols), ns.T(w))
 
 
 class BatchedMLP:
@@ -88,13 +138,68 @@ class BatchedMLP:
         return {k: (torch.rand(s, generator=self.generator, dtype=self.dtype) * 2 - 1) * self.init
                 for k, s in shapes.items()}
 
-    def _augment(self, x: torch.Tensor) -> torch.Tensor:
-        if not self.bias:
-            return x
-        return torch.cat([x, torch.ones(*x.shape[:-1], 1, dtype=x.dtype)], dim=-1)
+    @property
+    def n_weights(self) -> int:
+        """Weights of one run: ``W1`` then ``W2``.
 
-    def forward(self, params: Params, x: torch.Tensor) -> tuple[torch.Tensor, Cache]:
-        """Outputs ``(R, B, n_out)`` for inputs ``(R, B, n_in)``, and the cache for backward.
+        Examples
+        --------
+        >>> BatchedMLP(1, 5, 6, 1, bias=False).n_weights
+        36
+        """
+        return (self.n_in + int(self.bias)) * self.n_hidden + self.n_z * self.n_out
+
+    def flat(self, params: Params) -> torch.Tensor:
+        """The weights as one row per run ``(R, 1, N)``: ``W1`` then ``W2``, each row-major.
+
+        Examples
+        --------
+        >>> net = BatchedMLP(3, 2, 4, 1)
+        >>> net.flat(net.init_params()).shape
+        torch.Size([3, 1, 17])
+        """
+        runs = params["W1"].shape[0]
+        return torch.cat([params[k].reshape(runs, 1, -1) for k in ("W1", "W2")], -1)
+
+    def unflat(self, rows: torch.Tensor) -> Params:
+        """The weights of :meth:`flat`'s rows ``(R, 1, N)`` as ``{"W1", "W2"}`` (copies).
+
+        Examples
+        --------
+        >>> net = BatchedMLP(2, 2, 4, 1)
+        >>> p = net.init_params()
+        >>> bool(torch.equal(net.unflat(net.flat(p))["W2"], p["W2"]))
+        True
+        """
+        runs, split = rows.shape[0], (self.n_in + int(self.bias)) * self.n_hidden
+        return {"W1": rows[:, 0, :split].reshape(runs, self.n_in + int(self.bias),
+                                                 self.n_hidden).clone(),
+                "W2": rows[:, 0, split:].reshape(runs, self.n_z, self.n_out).clone()}
+
+    def apply(self, ns: Namespace, w: Any, x: Any) -> Any:
+        """Outputs ``(B, n_out)`` for inputs ``(B, n_in)``, the weights a flat row ``(1, N)``.
+
+        The learners' form of :meth:`forward` (``ns``: :mod:`toolbox.xp`; torch adds run axes).
+
+        Examples
+        --------
+        >>> import casadi as ca
+        >>> from toolbox.xp import CASADI
+        >>> net = BatchedMLP(1, 2, 0, 1, shortcut=True, bias=False)
+        >>> float(net.apply(CASADI, ca.DM([[1.0, 2.0]]), ca.DM([[1.0, 1.0]])))
+        3.0
+        """
+        split = (self.n_in + int(self.bias)) * self.n_hidden
+        w1 = ns.reshape(ns.cols(w, 0, split), self.n_in + int(self.bias), self.n_hidden) \
+            if self.n_hidden else None
+        w2 = ns.reshape(ns.cols(w, split, self.n_weights), self.n_z, self.n_out)
+        return mlp_forward(ns, w1, w2, x, n_hidden=self.n_hidden, shortcut=self.shortcut,
+                           bias=self.bias, out=self.out, slope=self.slope)
+
+    def forward(self, params: Params, x: torch.Tensor) -> tuple[torch.Tensor, None]:
+        """Outputs ``(R, B, n_out)`` for inputs ``(R, B, n_in)`` (and ``None``, the old cache slot).
+
+        Differentiable by :mod:`torch.autograd` in the weights and the inputs.
 
         Examples
         --------
@@ -104,64 +209,9 @@ class BatchedMLP:
         >>> net.forward(p, torch.tensor([[[1.0, 1.0]]], dtype=torch.float64))[0].item()
         3.0
         """
-        xa = self._augment(x)
-        parts = []
-        hidden = None
-        if self.n_hidden:
-            hidden = torch.tanh(self.slope * torch.bmm(xa, params["W1"]))
-            parts.append(hidden)
-        if self.shortcut:
-            parts.append(xa)
-        elif self.bias:
-            parts.append(xa[..., -1:])
-        z = torch.cat(parts, dim=-1) if len(parts) > 1 else parts[0]
-        y = torch.bmm(z, params["W2"])
-        if self.out == "tanh":
-            y = torch.tanh(self.slope * y)
-        return y, Cache(xa, hidden, z, y)
-
-    def backward(self, params: Params, cache: Cache, grad_y: torch.Tensor,
-                 need_params: bool = True) -> tuple[Params | None, torch.Tensor]:
-        """Gradients of ``sum(grad_y * y)``: per-run weight gradients and the input gradient.
-
-        Parameters
-        ----------
-        params : the weights of the forward pass.
-        cache : its cache.
-        grad_y : ``(R, B, n_out)`` upstream gradient (sums over ``B``: scale it for a mean).
-        need_params : compute the weight gradients (``False``: only the input gradient).
-
-        Returns
-        -------
-        grads : ``{"W1": ..., "W2": ...}`` shaped like the weights, or ``None``.
-        grad_x : ``(R, B, n_in)``.
-
-        Examples
-        --------
-        >>> net = BatchedMLP(1, 1, 0, 1, shortcut=True, bias=False)
-        >>> p = {"W1": torch.zeros(1, 1, 0, dtype=torch.float64),
-        ...      "W2": torch.full((1, 1, 1), 3.0, dtype=torch.float64)}
-        >>> y, c = net.forward(p, torch.ones(1, 1, 1, dtype=torch.float64))
-        >>> net.backward(p, c, torch.ones_like(y))[1].item()
-        3.0
-        """
-        k = self.slope
-        g = grad_y * k * (1 - cache.y * cache.y) if self.out == "tanh" else grad_y
-        dz = torch.bmm(g, params["W2"].transpose(1, 2))
-        grad_x = torch.zeros(*cache.x.shape[:-1], self.n_in, dtype=g.dtype)
-        grads = None
-        if need_params:
-            grads = {"W2": torch.bmm(cache.z.transpose(1, 2), g)}
-        if self.n_hidden:
-            da = dz[..., :self.n_hidden] * k * (1 - cache.hidden * cache.hidden)
-            grad_x = grad_x + torch.bmm(da, params["W1"][:, :self.n_in].transpose(1, 2))
-            if need_params:
-                grads["W1"] = torch.bmm(cache.x.transpose(1, 2), da)
-        elif need_params:
-            grads["W1"] = torch.zeros_like(params["W1"])
-        if self.shortcut:
-            grad_x = grad_x + dz[..., self.n_hidden:self.n_hidden + self.n_in]
-        return grads, grad_x
+        return mlp_forward(TORCH, params["W1"], params["W2"], x, n_hidden=self.n_hidden,
+                           shortcut=self.shortcut, bias=self.bias, out=self.out,
+                           slope=self.slope), None
 
 
 class Quadratic:
@@ -232,13 +282,52 @@ class Quadratic:
         full = s + s.transpose(1, 2) - torch.diag_embed(torch.diagonal(s, dim1=1, dim2=2))
         return {"W": full[:, self._iu[0], self._iu[1]].clone()}
 
-    def _augment(self, x: torch.Tensor) -> torch.Tensor:
-        if not self.linear:
-            return x
-        return torch.cat([x, torch.ones(*x.shape[:-1], 1, dtype=x.dtype)], dim=-1)
+    @property
+    def n_weights(self) -> int:
+        """Weights of one form, ``n (n + 1) / 2``.
 
-    def forward(self, params: Params, x: torch.Tensor) -> tuple[torch.Tensor, Cache]:
-        """Outputs ``(R, B, 1)`` for inputs ``(R, B, n_in)``, and the cache for backward.
+        Examples
+        --------
+        >>> Quadratic(1, 2, linear=True).n_weights
+        6
+        """
+        return int(self._iu.shape[1])
+
+    def flat(self, params: Params) -> torch.Tensor:
+        """The weights as one row per run ``(R, 1, N)``.
+
+        Examples
+        --------
+        >>> Quadratic(2, 3).flat(Quadratic(2, 3).init_params()).shape
+        torch.Size([2, 1, 6])
+        """
+        return params["W"][:, None, :]
+
+    def unflat(self, rows: torch.Tensor) -> Params:
+        """:meth:`flat`'s rows back as ``{"W"}`` (a copy).
+
+        Examples
+        --------
+        >>> q = Quadratic(1, 1)
+        >>> q.unflat(torch.ones(1, 1, 1, dtype=torch.float64))["W"].shape
+        torch.Size([1, 1])
+        """
+        return {"W": rows[:, 0, :].clone()}
+
+    def apply(self, ns: Namespace, w: Any, x: Any) -> Any:
+        """Outputs ``(B, 1)`` for inputs ``(B, n_in)``, the weights a row ``(1, N)``.
+
+        Examples
+        --------
+        >>> import casadi as ca
+        >>> from toolbox.xp import CASADI
+        >>> float(Quadratic(1, 1).apply(CASADI, ca.DM([[2.0]]), ca.DM([[3.0]])))
+        18.0
+        """
+        return quadratic_forward(ns, w, x, linear=self.linear)
+
+    def forward(self, params: Params, x: torch.Tensor) -> tuple[torch.Tensor, None]:
+        """Outputs ``(R, B, 1)`` for inputs ``(R, B, n_in)`` (and ``None``).
 
         Examples
         --------
@@ -247,28 +336,4 @@ class Quadratic:
         ...           torch.tensor([[[3.0]]], dtype=torch.float64))[0].item()
         18.0
         """
-        xa = self._augment(x)
-        s = self.matrix(params)
-        sx = torch.bmm(xa, s)
-        y = (sx * xa).sum(-1, keepdim=True)
-        return y, Cache(xa, sx, None, y)
-
-    def backward(self, params: Params, cache: Cache, grad_y: torch.Tensor,
-                 need_params: bool = True) -> tuple[Params | None, torch.Tensor]:
-        """Gradients of ``sum(grad_y * y)``: per-run weight gradients and the input gradient.
-
-        Examples
-        --------
-        >>> q = Quadratic(1, 1)
-        >>> p = {"W": torch.tensor([[2.0]], dtype=torch.float64)}
-        >>> y, c = q.forward(p, torch.tensor([[[3.0]]], dtype=torch.float64))
-        >>> q.backward(p, c, torch.ones_like(y))[1].item()  # d(2 x^2)/dx at 3
-        12.0
-        """
-        xa = cache.x
-        grad_x = (2 * grad_y * cache.hidden)[..., :self.n_in]
-        grads = None
-        if need_params:
-            outer = torch.bmm((xa * grad_y).transpose(1, 2), xa)
-            grads = {"W": outer[:, self._iu[0], self._iu[1]]}
-        return grads, grad_x
+        return self.apply(TORCH, self.flat(params), x), None
