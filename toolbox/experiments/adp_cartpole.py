@@ -286,8 +286,9 @@ def table_cells(runs: int = 100, seed: int = 0, max_steps: int | None = MAX_STEP
     every noise condition of :data:`PUBLISHED` (algorithm by algorithm, ADHDP first), on the
     analytic twin ``"cartpole"`` or the MJCF twin ``"mjcf:cartpole"``.
 
-    ``engine="casadi"`` runs the algorithms it supports (:data:`toolbox.adp.engine_casadi.ALGOS`)
-    on it; HDP(lambda), a batch learner with no internal cycles, stays on torch.
+    ``engine="casadi"`` names the engine in the options of ADHDP, NSHDP and GrHDP, as their saved
+    cells do; HDP(lambda)'s saved cells (made on torch) name none, and such a cell now runs on
+    the default engine, the compiled one.
 
     Examples
     --------
@@ -296,7 +297,6 @@ def table_cells(runs: int = 100, seed: int = 0, max_steps: int | None = MAX_STEP
     >>> [c.options.get("engine") for c in table_cells(engine="casadi")][::7]
     ['casadi', 'casadi', None, 'casadi']
     """
-    from toolbox.adp.engine_casadi import ALGOS as COMPILED
     from toolbox.adp.engine_casadi import ENGINES
     from toolbox.adp.sweep import Cell
 
@@ -304,7 +304,7 @@ def table_cells(runs: int = 100, seed: int = 0, max_steps: int | None = MAX_STEP
         raise ValueError(f"engine={engine!r} is not known; allowed: {', '.join(ENGINES)}")
 
     def options(algo: str) -> dict[str, Any]:
-        compiled = engine != "torch" and algo in COMPILED
+        compiled = engine != "torch" and algo in ("adhdp", "nshdp", "grhdp")
         return ALGOS[algo] | ({"engine": engine} if compiled else {})
 
     return [Cell(algo, plant=plant, noise=noise, runs=runs, seed=seed, options=options(algo),
