@@ -4,6 +4,7 @@ pyMOR baselines, each against the dense path or a closed form."""
 from __future__ import annotations
 
 import json
+import warnings
 
 import control
 import numpy as np
@@ -197,3 +198,23 @@ def test_bad_files_and_methods(tmp_path):
     a, b, c = heat(large.DENSE_MAX + 1)
     with pytest.raises(ValueError, match=r"method='hankel'.*allowed methods are 'bt', 'spa'"):
         reduce_model((a, b, c), 2, method="hankel")
+
+
+def test_statespace_engine_chosen_by_size_and_damping():
+    """Above PYMOR_MIN_N states a sparse stable StateSpace gets BT on pyMOR (same step response
+    as slycot's BT); a lightly damped chain, where ADI does not converge, falls back on slycot."""
+    from toolbox.models import mor_suite
+
+    n = baselines.PYMOR_MIN_N + 20
+    a, b, c = heat(n)
+    ss = control.ss(a.toarray(), b, c, 0)
+    red, info = reduce_model(ss, 6, method="bt", full_output=True)
+    assert info.engine == "pymor"
+    y = steps(ss, T)
+    assert np.max(np.abs(steps(red, T) - steps(baselines.balanced_truncation(ss, 6), T))) \
+        <= 1e-6 * np.max(np.abs(y))
+    chain = mor_suite.mass_spring_chain(n // 2 + 1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the failed ADI attempt is not reported: slycot took over
+        _, info = reduce_model(chain, 6, method="bt", full_output=True)
+    assert info.engine == "slycot"

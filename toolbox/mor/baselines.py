@@ -583,11 +583,13 @@ def _irka_pymor(
 
 # pyMOR: low-rank Gramians for large sparse and descriptor models ------------------------------
 
-#: Above this many states a stable model's ``bt``, ``spa`` and ``irka`` run on pyMOR (low-rank
-#: ADI Gramians, sparse LU); at or below it slycot's dense routines. Measured on the 1-D heat
-#: equation (``docs/mor.md``, "Large and sparse models"): at 500 states slycot 0.8 s against
-#: pyMOR's 1.9 s, at 1000 states 7.1 s against 0.15 s.
-PYMOR_MIN_N = large.DENSE_MAX
+#: Above this many states a stable ``StateSpace`` with a sparse ``A`` gets ``bt`` and ``spa``
+#: on pyMOR (low-rank ADI Gramians, sparse LU); at or below it slycot's dense routines.
+#: Measured (CPU s, BT to order 10, ``docs/mor.md`` section 10): the 1-D heat equation at
+#: 250 / 500 / 1000 / 1500 states takes 0.10 / 0.59 / 4.1 / 14.0 s on slycot and 0.12 / 0.15
+#: / 0.16 / 0.18 s on pyMOR (crossover about 270 states); on the lightly damped mass-spring
+#: chain ADI does not converge in 500 steps, so bt and spa fall back on slycot there.
+PYMOR_MIN_N = 500
 
 
 @dataclass
@@ -598,7 +600,8 @@ class BaselineInfo:
     ----------
     engine : str
         ``"slycot"`` (dense SLICOT routines), ``"pymor"`` (low-rank Gramians or pyMOR's IRKA
-        on the sparse or descriptor model) or ``"toolbox"`` (the Hankel-norm construction).
+        on the sparse or descriptor model) or ``"toolbox"`` (the Hankel-norm construction, and
+        the dense :func:`irka` with its pyMOR fallback).
     error_bound : float or None
         A priori H-infinity bound of BT and SPA, ``2 sum_{k>r} sigma_k`` over the stable
         part's Hankel singular values (on pyMOR, over those of the low-rank Gramians: an
@@ -764,9 +767,11 @@ def reduce_baseline(sys: Any, order: int, method: str, *, tol: float = 1e-8,
     perturbation of that balanced model), ``irka`` by pyMOR's ``IRKAReductor`` started from
     the mirrored poles of smallest magnitude. Such a model must be asymptotically stable
     (the low-rank Gramians assume it). A ``control.StateSpace`` of more than
-    :data:`PYMOR_MIN_N` states without unstable poles takes the same pyMOR path (``A`` kept
-    sparse when at most 5 % of it is nonzero); smaller ones, or any with unstable poles, the
-    dense slycot routines of :func:`balanced_truncation` and :func:`singular_perturbation`.
+    :data:`PYMOR_MIN_N` states whose ``A`` has at most 5 % nonzeros and no unstable poles
+    gets ``bt`` and ``spa`` on the same pyMOR path (with the dense routines again where ADI
+    does not converge, as on lightly damped models); smaller or dense ones, or any with
+    unstable poles, the dense slycot routines of :func:`balanced_truncation` and
+    :func:`singular_perturbation`; ``irka`` of a ``StateSpace`` is :func:`irka`.
 
     Parameters
     ----------
@@ -794,18 +799,30 @@ def reduce_baseline(sys: Any, order: int, method: str, *, tol: float = 1e-8,
     (6, 'pymor', True)
     """
     if large.is_matrix_input(sys):
-        lti = sys
-        order = check_order(order, lti.order)
+        order = check_order(order, sys.order)
+        red, info = _pymor_baseline(sys, order, method, tol, int(maxiter), seed)
     else:
         ss, order = _prepare(sys, order)
-        big = (ss.nstates > PYMOR_MIN_N and method in ("bt", "spa", "irka")
-               and not is_discrete(ss))
-        if big and np.all(_stable_mask(np.linalg.eigvals(ss.A), False,
-                                       float(np.linalg.norm(ss.A, 1)))):
-            lti = _lti(_sparse_if_sparse(np.asarray(ss.A, float)), np.asarray(ss.B, float),
-                       np.asarray(ss.C, float), np.asarray(ss.D, float))
-        else:
+        a = np.asarray(ss.A, dtype=float)
+        big = (ss.nstates > PYMOR_MIN_N and method in ("bt", "spa")
+               and not is_discrete(ss) and np.count_nonzero(a) <= _SPARSE_DENSITY * a.size)
+        if not big or not np.all(_stable_mask(np.linalg.eigvals(a), False,
+                                               float(np.linalg.norm(a, 1)))):
             return _dense_baseline(ss, order, method, tol=tol, maxiter=maxiter, seed=seed)
+        lti = _lti(scipy.sparse.csc_array(a), np.asarray(ss.B, float), np.asarray(ss.C, float),
+                   np.asarray(ss.D, float))
+        red, info = _pymor_baseline(lti, order, method, tol, int(maxiter), seed)
+        if info.warnings:  # ADI did not converge (lightly damped): slycot's routines instead
+            return _dense_baseline(ss, order, method)
+        red = control.ss(red.A, red.B, red.C, red.D, inputs=ss.input_labels,
+                         outputs=ss.output_labels)
+    for msg in info.warnings:
+        warnings.warn(msg, RuntimeWarning, stacklevel=2)
+    return red, info
+
+
+def _pymor_baseline(lti: Any, order: int, method: str, tol: float, maxiter: int, seed: int
+                    ) -> tuple[control.StateSpace, BaselineInfo]:
     if method not in ("bt", "spa", "irka"):
         raise ValueError(f"method={method!r} needs a dense model of at most "
                          f"{large.DENSE_MAX} states; for a large sparse or descriptor model "
@@ -814,16 +831,13 @@ def reduce_baseline(sys: Any, order: int, method: str, *, tol: float = 1e-8,
     with _pymor_quiet():
         if method == "irka":
             rng = np.random.default_rng(seed)
-            rom, msgs = _pymor_irka(lti, _irka_start(lti, order, rng), tol, int(maxiter))
+            rom, msgs = _pymor_irka(lti, _irka_start(lti, order, rng), tol, maxiter)
             red, hsv = lti_statespace(rom), None
         else:
             red, hsv = _pymor_bt(lti, order, spa=method == "spa")
             msgs = _adi_converged(lti)
-    info = BaselineInfo(engine="pymor", hsv=hsv,
-                        error_bound=None if hsv is None else _bound(hsv, order), warnings=msgs)
-    for msg in info.warnings:
-        warnings.warn(msg, RuntimeWarning, stacklevel=2)
-    return red, info
+    return red, BaselineInfo(engine="pymor", hsv=hsv, warnings=msgs,
+                             error_bound=None if hsv is None else _bound(hsv, order))
 
 
 def _dense_baseline(ss: control.StateSpace, order: int, method: str, **irka_options: Any
@@ -832,7 +846,7 @@ def _dense_baseline(ss: control.StateSpace, order: int, method: str, **irka_opti
     if method == "hankel":
         return hankel_norm(ss, order), BaselineInfo(engine="toolbox")
     if method == "irka":
-        return irka(ss, order, **irka_options), BaselineInfo(engine="pymor")
+        return irka(ss, order, **irka_options), BaselineInfo(engine="toolbox")
     kept: dict = {}
 
     def reduce_stable(part: Realisation, order_s: int, dico: str) -> Realisation:
