@@ -291,15 +291,16 @@ def fe_heat(nx: int = 100, ny: int = 100, *, alpha: float = 1.0, lx: float = 1.0
 
 
 def suite(fast: bool = False, *, seed: int = 0) -> list[LargeModel]:
-    """The systems of ``benchmarks/mor_large.py``; ``fast=True`` gives small sizes.
+    """The systems of ``benchmarks/mor_large.py``; ``fast=True`` gives small sizes (still
+    above the 1000 states where ``reduce_model`` keeps matrix inputs sparse).
 
     Full sizes: heat plates of 10^4 and 10^5 states (100 x 100 and 317 x 316), a 70 x 70
     Kirchhoff plate (9800 states), a 50 x 50 spring lattice (5000 states) and a 100 x 100
     finite-element heat plate (10^4 states).
     """
     if fast:
-        shapes = {"heat2d_1e4": (20, 20), "heat2d_1e5": (30, 30), "plate": (12, 12),
-                  "springs": (10, 10), "fe_heat": (20, 20)}
+        shapes = {"heat2d_1e4": (34, 34), "heat2d_1e5": (45, 45), "plate": (24, 24),
+                  "springs": (24, 24), "fe_heat": (34, 34)}
     else:
         shapes = {"heat2d_1e4": (100, 100), "heat2d_1e5": (317, 316), "plate": (70, 70),
                   "springs": (50, 50), "fe_heat": (100, 100)}

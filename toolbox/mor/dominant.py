@@ -186,7 +186,7 @@ def dominant_poles(s: SparseSystem, k: int = N_POLES, *, sigma: float = 0.0
         raise ValueError(f"sys has {n} states: too few for the sparse eigensolver (>= 3)")
     lu = s.lu() if sigma == 0 else spla.splu(
         sp.csc_array(s.A - sigma * (sp.eye_array(n) if s.E is None else s.E)), permc_spec=PERMC)
-    ncv = min(n - 1, max(2 * k + 1, 20))
+    ncv = min(n, max(2 * k + 1, 20))
 
     def eig(trans: str):
         if trans == "N":
@@ -249,43 +249,151 @@ def _upper(lam: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lam_u, V_u
 
 
-def step_response_sparse(s: SparseSystem, t: np.ndarray) -> np.ndarray:
-    """Unit-step responses ``(len(t), p, m)`` by Crank-Nicolson with a backward-Euler start.
+def _pade34() -> tuple[np.ndarray, np.ndarray]:
+    """Poles ``q`` and residues ``r`` of the (3, 4) Pade approximant of ``exp(z)``,
+    ``R(z) = sum_i r_i / (z - q_i)``: order 7, L-stable (``R(-inf) = 0``)."""
+    from math import factorial as f
 
-    ``x = x_ss + z``, ``A x_ss = -B``, ``E z' = A z``, ``z(0) = -x_ss``: the first grid
-    interval in :data:`START_STEPS` backward-Euler substeps (on a sparse LU of
-    ``E - (h / START_STEPS) A``; they damp the stiff modes, as in Rannacher's start), then
-    Crank-Nicolson on one sparse LU of ``E - (h/2) A``. Second order in ``h = t_1 - t_0``.
+    num = [f(7 - j) * f(3) / (f(7) * f(j) * f(3 - j)) for j in range(4)]
+    den = [f(7 - j) * f(4) / (f(7) * f(j) * f(4 - j)) * (-1) ** j for j in range(5)]
+    q = np.roots(den[::-1])
+    r = np.polyval(num[::-1], q) / np.polyval(np.polyder(den[::-1]), q)
+    return q, r
+
+
+#: Schemes tried, cheapest first: (name, substeps per grid interval, cost in real solves).
+SCHEMES = (("cn", 1, 1), ("cn", 2, 2), ("pade34", 1, 6), ("cn", 4, 4), ("pade34", 2, 12),
+           ("pade34", 4, 24), ("pade34", 8, 48))
+#: The stepper's estimated relative RMS error on the dominant modes must be below this.
+STEP_RTOL = 1e-6
+
+
+def _amplification(scheme: str, sub: int, hp: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Scalar propagation ``z_k / z_0`` of a mode ``exp(p t)`` by a scheme, ``(len(k), .)``."""
+    k = k[:, None]
+    with np.errstate(over="ignore", under="ignore", invalid="ignore", divide="ignore"):
+        if scheme == "cn":
+            z = hp / sub
+            g = (1 + z / 2) / (1 - z / 2)
+            first = (1 - hp / START_STEPS) ** -START_STEPS
+            out = np.where(k == 0, 1.0, first * g[None, :] ** (sub * np.maximum(k - 1, 0)))
+        else:
+            q, r = _pade34()
+            z = hp / sub
+            g = np.sum(r[:, None] / (z[None, :] - q[:, None]), axis=0) ** sub
+            out = g[None, :] ** k
+    return out
+
+
+def step_error_estimate(poles: np.ndarray, R: np.ndarray, t: np.ndarray, scheme: str,
+                        sub: int) -> float:
+    """Relative RMS error of a scheme on the modal sum of ``poles`` (units, residues ``R``).
+
+    Each mode ``(R_j / p_j) exp(p_j t)`` of the step response is propagated by the scheme's
+    amplification factor instead of ``exp(p_j h)``; the coherent sum of the differences is
+    compared with the modal sum's step response.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 5, 2001)
+    >>> e = step_error_estimate(np.array([-1.0 + 0j]), np.ones((1, 1, 1)), t, "cn", 1)
+    >>> bool(e < 1e-5)
+    True
+    """
+    h = t[1] - t[0]
+    k = np.arange(t.size)
+    w = np.where(poles.imag != 0, 2.0, 1.0)
+    c = R.reshape(len(poles), -1) / poles[:, None] * w[:, None]        # (j, q)
+    exact = np.exp(np.outer(t, poles))
+    G = _amplification(scheme, sub, h * poles, k)
+    err = np.real(np.einsum("kj,jq->kq", G - exact, c))
+    y = np.real(np.einsum("kj,jq->kq", exact - 1.0, c))
+    scale = np.sqrt(np.mean(y ** 2))
+    e = np.sqrt(np.mean(err ** 2)) / scale if scale > 0 else np.inf
+    return float(e) if np.isfinite(e) else np.inf
+
+
+def choose_scheme(poles: np.ndarray, R: np.ndarray, t: np.ndarray,
+                  rtol: float = STEP_RTOL) -> tuple[str, int, float]:
+    """The cheapest of :data:`SCHEMES` whose :func:`step_error_estimate` is below ``rtol``
+    (else the most accurate), with its estimate."""
+    best = None
+    for name, sub, _ in SCHEMES:
+        e = step_error_estimate(poles, R, t, name, sub)
+        if e <= rtol:
+            return name, sub, e
+        if best is None or e < best[2]:
+            best = (name, sub, e)
+    return best
+
+
+def step_response_sparse(s: SparseSystem, t: np.ndarray, *, scheme: str = "cn",
+                         substeps: int = 1) -> np.ndarray:
+    """Unit-step responses ``(len(t), p, m)`` by sparse implicit time stepping.
+
+    ``x = x_ss + z``, ``A x_ss = -B``, ``E z' = A z``, ``z(0) = -x_ss``, with ``substeps``
+    steps per grid interval ``h = t_1 - t_0``:
+
+    * ``"cn"``: Crank-Nicolson (second order) on one sparse LU of ``E - (h / 2s) A``, the
+      first grid interval in :data:`START_STEPS` backward-Euler substeps instead (on the LU of
+      ``E - (h / START_STEPS) A``; they damp the stiff modes a step excites, as in
+      Rannacher's start);
+    * ``"pade34"``: the (3, 4) Pade approximant of ``exp(h E^-1 A / s)`` (order 7,
+      L-stable) in partial fractions, ``sum_i r_i (h A / s - q_i E)^-1 E z``: one complex
+      sparse LU per conjugate pair of poles (two), for lightly damped oscillatory models.
 
     Examples
     --------
     >>> import scipy.sparse as sp
     >>> s = as_sparse((sp.diags_array([-1.0, -3.0]), np.ones((2, 1)), np.ones((1, 2))))
     >>> t = np.linspace(0, 5, 2001)
-    >>> y = step_response_sparse(s, t)[:, 0, 0]
     >>> exact = (1 - np.exp(-t)) + (1 - np.exp(-3 * t)) / 3
-    >>> bool(np.max(np.abs(y - exact)) < 5e-6)
+    >>> bool(np.max(np.abs(step_response_sparse(s, t)[:, 0, 0] - exact)) < 5e-6)
+    True
+    >>> y = step_response_sparse(s, t, scheme="pade34")[:, 0, 0]
+    >>> bool(np.max(np.abs(y - exact)) < 1e-10)
     True
     """
     t = check_time_grid(t)
-    h = t[1] - t[0]
+    if scheme not in ("cn", "pade34"):
+        raise ValueError(f"scheme must be 'cn' or 'pade34', got {scheme!r}")
+    h = (t[1] - t[0]) / substeps
     n = s.n
     Eh = sp.eye_array(n, format="csc") if s.E is None else s.E
-    lu = spla.splu(sp.csc_array(Eh - (h / 2) * s.A), permc_spec=PERMC)
     x_ss = -s.lu().solve(s.B)
     z = -x_ss
     y = np.empty((t.size,) + s.D.shape)
     y0 = s.C @ x_ss + s.D
     y[0] = s.C @ z + y0
-    if t.size > 1:
-        start = spla.splu(sp.csc_array(Eh - (h / START_STEPS) * s.A), permc_spec=PERMC)
-        for _ in range(START_STEPS):
-            z = start.solve(s.E_times(z))
-        y[1] = s.C @ z + y0
-    k = 2
-    rhs_op = Eh + (h / 2) * s.A
+    if scheme == "cn":
+        lu = spla.splu(sp.csc_array(Eh - (h / 2) * s.A), permc_spec=PERMC)
+        rhs_op = Eh + (h / 2) * s.A
+
+        def step(z):
+            return lu.solve(rhs_op @ z)
+        if t.size > 1:
+            hs = (t[1] - t[0]) / START_STEPS
+            start = spla.splu(sp.csc_array(Eh - hs * s.A), permc_spec=PERMC)
+            for _ in range(START_STEPS):
+                z = start.solve(s.E_times(z))
+            y[1] = s.C @ z + y0
+        k = 2
+    else:
+        q, r = _pade34()
+        terms = []
+        for qi, ri in zip(q, r):
+            if qi.imag < -1e-12:
+                continue
+            lu_i = spla.splu(sp.csc_array(h * s.A - qi * Eh, dtype=complex), permc_spec=PERMC)
+            terms.append((lu_i, ri, 2.0 if qi.imag > 1e-12 else 1.0))
+
+        def step(z):
+            Ez = s.E_times(z).astype(complex)
+            return sum(w * (ri * lu_i.solve(Ez)).real for lu_i, ri, w in terms)
+        k = 1
     while k < t.size:
-        z = lu.solve(rhs_op @ z)
+        for _ in range(substeps):
+            z = step(z)
         y[k] = s.C @ z + y0
         k += 1
     return y
@@ -347,7 +455,10 @@ class DominantInfo:
     seconds : dict
         Wall seconds of the eigensolve, the time stepping and everything.
     stepper : str
-        How the original's step response was computed.
+        How the original's step response was computed: the scheme of
+        :func:`step_response_sparse` and its substeps per grid interval.
+    stepper_error : float
+        :func:`step_error_estimate` of that scheme on the dominant modes.
     """
 
     n_states: int
@@ -356,8 +467,8 @@ class DominantInfo:
     dc_share: float
     slowest: complex
     seconds: dict = field(default_factory=dict)
-    stepper: str = (f"Crank-Nicolson after {START_STEPS} backward-Euler substeps of the first "
-                    "interval, sparse LU (MMD on A'+A)")
+    stepper: str = ""
+    stepper_error: float = float("nan")
 
 
 @dataclass
@@ -424,7 +535,8 @@ def prepare_large(sys: object, *, t: object = None, n_poles: int = N_POLES,
                          "asymptotically stable large models")
     t_eig = time.perf_counter() - start
     t = default_time_grid(poles, n_points) if t is None else check_time_grid(t)
-    y = step_response_sparse(s, t)
+    scheme, sub, est = choose_scheme(poles, R, t)
+    y = step_response_sparse(s, t, scheme=scheme, substeps=sub)
     t_step = time.perf_counter() - start - t_eig
     q = s.D.size
     units = np.concatenate([poles[poles.imag == 0], poles[poles.imag > 0]])
@@ -445,7 +557,8 @@ def prepare_large(sys: object, *, t: object = None, n_poles: int = N_POLES,
                         dc_share=dc_share,
                         slowest=complex(units[np.argmin(-units.real)]),
                         seconds={"eigs": t_eig, "step": t_step,
-                                 "total": time.perf_counter() - start})
+                                 "total": time.perf_counter() - start},
+                        stepper=f"{scheme} x{sub}", stepper_error=est)
     return LargePrepared(ss=dom, units=units, kept=np.zeros(0, dtype=complex), kept_ss=None,
                          t=t, y=y, y_kept=np.zeros_like(y), sparse=s, dominant=info,
                          _modal=(lam, Rl))
