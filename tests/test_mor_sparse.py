@@ -218,3 +218,18 @@ def test_statespace_engine_chosen_by_size_and_damping():
         warnings.simplefilter("error")  # the failed ADI attempt is not reported: slycot took over
         _, info = reduce_model(chain, 6, method="bt", full_output=True)
     assert info.engine == "slycot"
+
+
+def test_cli_refuses_bad_files_in_one_line(tmp_path, capsys):
+    from toolbox.cli import main
+
+    path = tmp_path / "second.mat"
+    scipy.io.savemat(path, {"M": np.eye(2), "K": np.eye(2), "B": np.ones((2, 1))})
+    assert main(["reduce", str(path), "--order", "1"]) == 2
+    err = capsys.readouterr()
+    assert "second-order" in err.err and err.err.count("\n") == 1 and err.out == ""
+    a, b, c = heat(large.DENSE_MAX + 1)
+    big = tmp_path / "big.npz"
+    large.save_matrices(big, A=a, B=b, C=c)
+    assert main(["compare", str(big)]) == 2
+    assert "at most 1000 states" in capsys.readouterr().err

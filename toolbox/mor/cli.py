@@ -188,6 +188,10 @@ def _plot(path: str, sys, sysr, grid) -> None:
 
 def _compare(args) -> int:
     sys = load_model(args.model)
+    if large.is_matrix_input(sys):
+        raise ValueError(f"MODEL {args.model!r} has {sys.order} states: compare needs a dense "
+                         f"model of at most {large.DENSE_MAX} states; use reduce --method "
+                         "bt/spa/irka for it")
     orders = parse_orders(args.orders)
     methods = args.methods.split(",") if args.methods else list(ROWS)
     rows = compare(sys, orders, methods=methods, t=_grid(args), center=args.center or "improved",

@@ -113,10 +113,14 @@ def reduce_model(sys: control.TransferFunction | control.StateSpace,
 
     Parameters
     ----------
-    sys : control.TransferFunction or control.StateSpace
+    sys : control.TransferFunction, control.StateSpace, pyMOR LTIModel, tuple, dict or path
         Continuous-time model, SISO or MIMO. ``bt``, ``spa`` and ``hankel`` also reduce
         discrete-time models, in discrete time (or convert first with
-        :func:`toolbox.mor.system.d2c`).
+        :func:`toolbox.mor.system.d2c`). Matrices ``E x' = A x + B u``, ``y = C x + D u``
+        (dense or ``scipy.sparse``) are taken as a pyMOR ``LTIModel``, a tuple
+        ``(A, B, C[, D[, E]])``, a dict with those keys or a ``.mat``/``.npz`` file path
+        (:func:`toolbox.mor.large.as_system`): up to 1000 states as the dense ``E^-1 A``
+        form, above with ``E`` kept, for ``bt``, ``spa`` and ``irka`` on pyMOR.
     order : int or sequence of int (list, tuple or 1-D array)
         Number of states of the reduced model, ``1 <= order < n``, for every method and for
         MIMO models too (unstable and imaginary-axis poles kept exactly count in it). A list
