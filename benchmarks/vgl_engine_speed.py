@@ -1,127 +1,166 @@
-"""Iterations per second of the value-gradient learners on the robot: torch engine vs CasADi engine.
+"""Seconds per learning iteration of the value-gradient learners on the robot: the compiled
+program (the default), the same program run eagerly in torch, and the engines before the
+learners were written once.
 
-For MLP, RNF and TSRNF networks (RNF and TSRNF with and without theta), VGL(0.9) and SNVGL(0.9)
-on the circle-tracking task (rho = 0.001, 100 steps per iteration), ``R = 5`` runs, in the same
-process: the torch engine (:func:`toolbox.vgl.common.train`, runs batched) and the CasADi engine
-(:func:`toolbox.vgl.engine_casadi.train`, one function call per iteration, runs mapped), each
-after one warm-up iteration; the CasADi function's build time is reported apart. Reported:
-run-iterations per second (runs x iterations / wall time) and their ratio, and from the CasADi
-rates the estimated wall time of paper VII's table for one noise level (8 configurations x 5 runs
-x 12000 iterations on 2 worker processes). Writes ``reports/vgl_engine_speed.md``.
+For each learner (VGL(0.9), DHP, SNVGL(0.9), optimal torque, NSVGL(0.98)) and network (MLP, FNN,
+RNF, TSRNF), ``R = 5`` runs of 100-step iterations on the circle-tracking task (rho = 0.001), in
+the same run: the compiled program (build apart, then ``COMPILED`` iterations), the eager torch
+runner (``EAGER`` iterations) and the previous code (``--old-rev``, exported from git into a
+temporary folder and run in a subprocess: its CasADi engine for VGL, DHP, SNVGL and optimal
+torque, its torch engine for NSVGL, which had no compiled path). Each after one warm-up
+iteration, one thread. Writes ``reports/vgl_engine_speed.md``.
 
-Run: ``OMP_NUM_THREADS=1 python benchmarks/vgl_engine_speed.py`` (``TOOLBOX_FAST=1``: fewer
-iterations).
+Run: ``OMP_NUM_THREADS=1 nice python benchmarks/vgl_engine_speed.py`` (``TOOLBOX_FAST=1``: fewer
+iterations and networks).
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import os
 import platform
+import subprocess
+import sys
+import tarfile
+import tempfile
 import time
+from io import BytesIO
 from pathlib import Path
 
 import torch
 
 from toolbox.base import budget
-from toolbox.vgl import engine_casadi, make_agent, tasks
+from toolbox.vgl import make_agent, tasks
 from toolbox.vgl.common import train
 
 ROOT = Path(__file__).resolve().parents[1]
 FAST = budget().fast
-TORCH_ITERATIONS = 2 if FAST else 6
-CASADI_ITERATIONS = 5 if FAST else 60
+COMPILED = 3 if FAST else 20
+EAGER = 1 if FAST else 2
+OLD = 1 if FAST else 3
 RUNS = 5
-CONFIGS = (("mlp", None), ("rnf", True), ("rnf", False), ("tsrnf", True), ("tsrnf", False))
+#: the last commit before the learners were written once against toolbox.xp
+OLD_REV = "2965a97"
+LEARNERS = (("vgl", 0.9), ("dhp", None), ("snvgl", 0.9), ("torque", 0.9), ("nsvgl", 0.98))
+NETS = ("mlp", "tsrnf") if FAST else ("mlp", "fnn", "rnf", "tsrnf")
 
-
-def _agent(algo: str, net: str, theta: bool | None):
-    options = {} if theta is None else {"net_options": {"theta": theta}}
-    return make_agent(algo, tasks.make("diffdrive", rho=0.001), runs=RUNS, seed=0, net=net,
-                      lam=0.9, **options)
-
-
-def torch_rate(algo: str, net: str, theta: bool | None) -> float:
-    """Run-iterations per second of the torch engine."""
-    agent = _agent(algo, net, theta)
-    train(agent, 1, seed=0, show=False)  # warm-up
+_OLD_SNIPPET = """
+import json, sys, time, torch
+torch.set_num_threads(1)
+from toolbox.vgl import make_agent, tasks
+from toolbox.vgl.common import train
+algo, net, lam, runs, iterations = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4]), \\
+    int(sys.argv[5])
+opts = {} if lam == "None" else {"lam": float(lam)}
+agent = make_agent(algo, tasks.make("diffdrive", rho=0.001), runs=runs, seed=0, net=net, **opts)
+if algo == "nsvgl":
+    run, build = train, 0.0
+else:
+    from toolbox.vgl import engine_casadi
     start = time.perf_counter()
-    train(agent, TORCH_ITERATIONS, seed=1, show=False)
-    return RUNS * TORCH_ITERATIONS / (time.perf_counter() - start)
-
-
-def casadi_rate(algo: str, net: str, theta: bool | None) -> tuple[float, float, int]:
-    """Run-iterations per second of the CasADi engine, its build seconds, its instructions."""
-    agent = _agent(algo, net, theta)
-    start = time.perf_counter()
-    engine = engine_casadi.CasadiEngine(agent)
+    eng = engine_casadi.CasadiEngine(agent)
     build = time.perf_counter() - start
-    engine_casadi.train(agent, 1, seed=0, show=False, engine=engine)  # warm-up
-    start = time.perf_counter()
-    engine_casadi.train(agent, CASADI_ITERATIONS, seed=1, show=False, engine=engine)
-    return (RUNS * CASADI_ITERATIONS / (time.perf_counter() - start), build,
-            engine.one.n_instructions())
+    def run(a, n, seed, show):
+        return engine_casadi.train(a, n, seed=seed, show=show, engine=eng)
+run(agent, 1, seed=0, show=False)
+start = time.perf_counter()
+run(agent, iterations, seed=1, show=False)
+print(json.dumps({"s": (time.perf_counter() - start) / iterations, "build_s": build,
+                  "engine": "torch" if algo == "nsvgl" else "casadi"}))
+"""
 
 
-def _cpu_times() -> list[int] | None:
-    """The machine's ``cpu`` line of ``/proc/stat`` (``None`` where there is none)."""
+def export_old(rev: str, folder: Path) -> bool:
+    """The previous code (``toolbox``, ``models``, ``mjcf`` at ``rev``) into ``folder``; False
+    where git or the revision is not available."""
     try:
-        with open("/proc/stat") as f:
-            return [int(v) for v in f.readline().split()[1:]]
-    except (OSError, ValueError):
+        blob = subprocess.run(["git", "archive", rev, "toolbox", "models", "mjcf"], cwd=ROOT,
+                              capture_output=True, check=True, timeout=60).stdout
+    except (OSError, subprocess.SubprocessError):
+        return False
+    with tarfile.open(fileobj=BytesIO(blob)) as tar:
+        tar.extractall(folder, filter="data")
+    return True
+
+
+def old_seconds(folder: Path, algo: str, net: str, lam: float | None, runs: int,
+                iterations: int) -> dict | None:
+    """Seconds per iteration of the previous code (``None`` where it could not run)."""
+    env = {**os.environ, "PYTHONPATH": str(folder), "OMP_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-c", _OLD_SNIPPET, algo, net, str(lam), str(runs),
+                          str(iterations)], cwd=folder, env=env, capture_output=True, text=True,
+                         timeout=3600, check=False)
+    if out.returncode != 0:
         return None
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _agent(algo: str, net: str, lam: float | None, runs: int):
+    options = {} if lam is None else {"lam": lam}
+    return make_agent(algo, tasks.make("diffdrive", rho=0.001), runs=runs, seed=0, net=net,
+                      **options)
+
+
+def new_seconds(algo: str, net: str, lam: float | None, runs: int, iterations: int,
+                engine: str, threads: int = 1) -> tuple[float, float]:
+    """Seconds per iteration of the current code on ``engine``, and the build seconds."""
+    agent = _agent(algo, net, lam, runs)
+    build = agent.compile("thread" if threads > 1 else "serial", threads) \
+        if engine == "casadi" else 0.0
+    train(agent, 1, seed=0, show=False, engine=engine)
+    start = time.perf_counter()
+    train(agent, iterations, seed=1, show=False, engine=engine)
+    return (time.perf_counter() - start) / iterations, build
+
+
+def load_line() -> str:
+    """The load averages, for the report."""
+    one, five, _ = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    return f"load average {one:.1f} (1 min), {five:.1f} (5 min)"
 
 
 def main() -> None:
     """Measure, print the table, write ``reports/vgl_engine_speed.md``."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--old-rev", default=OLD_REV)
+    args = parser.parse_args()
     torch.set_num_threads(1)
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    cpu_start = _cpu_times()
+    start_load = load_line()
     rows = []
-    for net, theta in CONFIGS:
-        for algo in ("vgl", "snvgl"):
-            t = torch_rate(algo, net, theta)
-            c, build, instructions = casadi_rate(algo, net, theta)
-            rows.append((net, theta, algo, t, c, c / t, build, instructions))
-            print(f"{net:6s} theta={theta!s:5s} {algo:6s} torch {t:7.1f} run-it/s, casadi "
-                  f"{c:8.1f} run-it/s, ratio {c / t:6.1f}, build {build:4.1f} s, "
-                  f"{instructions} instructions", flush=True)
-    # paper VII table, one noise level: the 8 RNF/TSRNF configurations, 5 x 12000 run-iterations
-    # each, on 2 worker processes (perfect balance assumed), builds included
-    table = [(c, b) for net, theta, _, _, c, _, b, _ in rows if net != "mlp"]
-    table_s = sum(5 * 12000 / c + b for c, b in table) / 2
-    torch_s = sum(5 * 12000 / t for net, _, _, t, *_ in rows if net != "mlp") / 2
-    ratios = [r[5] for r in rows]
-    cpu_end = _cpu_times()
-    steal = ""
-    if cpu_start and cpu_end and len(cpu_end) > 7:
-        delta = [b - a for a, b in zip(cpu_start, cpu_end, strict=False)]
-        steal = (f"; the hypervisor took {100 * delta[7] / max(sum(delta[:8]), 1):.0f} % of the "
-                 "vCPUs' time as steal while it ran")
+    with tempfile.TemporaryDirectory() as tmp:
+        have_old = export_old(args.old_rev, Path(tmp))
+        for algo, lam in LEARNERS:
+            for net in NETS:
+                comp, build = new_seconds(algo, net, lam, RUNS, COMPILED, "casadi")
+                eager, _ = new_seconds(algo, net, lam, RUNS, EAGER, "torch")
+                old = old_seconds(Path(tmp), algo, net, lam, RUNS, OLD) if have_old else None
+                rows.append((algo, lam, net, comp, build, eager, old))
+                old_txt = "-" if old is None else f"{old['s']:.4f} s ({old['engine']})"
+                print(f"{algo:6s} {net:5s} compiled {comp:.4f} s/it (build {build:.2f} s), "
+                      f"eager {eager:.3f} s/it, old {old_txt}", flush=True)
     lines = [
-        "# Value-gradient learners: torch engine vs CasADi engine", "",
-        (f"`OMP_NUM_THREADS=1 python benchmarks/vgl_engine_speed.py`, one thread, "
-         f"{platform.processor() or platform.machine()}, {os.cpu_count()} logical cores shared "
-         f"with other jobs (load average {load:.1f} when it started{steal}). Robot circle "
-         "tracking "
-         f"(rho = 0.001), lambda = 0.9, R = {RUNS} runs, 100 steps per iteration; torch "
-         f"{TORCH_ITERATIONS} iterations, CasADi {CASADI_ITERATIONS} iterations, each after one "
-         "warm-up iteration, both in the same process; run-iterations per second = runs x "
-         "iterations / wall time. The CasADi engine computes the same numbers as the torch "
-         "engine (`tests/test_vgl_engine.py`: weights and curves to 1e-9 relative); its "
-         "function is built once per configuration (build column, not in the rates)."), "",
-        ("| network | theta | algorithm | torch run-it/s | CasADi run-it/s | CasADi / torch | "
-         "build s | instructions |"), "|---|---|---|---|---|---|---|---|",
+        "# Value-gradient learners: the compiled program, the eager runner, the previous code",
+        "",
+        (f"Command: `OMP_NUM_THREADS=1 nice python benchmarks/vgl_engine_speed.py` "
+         f"(`--old-rev {args.old_rev}`)."), "",
+        (f"{platform.processor() or platform.machine()}, {os.cpu_count()} logical cores shared "
+         f"with other jobs ({start_load} at the start, {load_line()} at the end), one thread. "
+         f"Robot circle tracking (rho = 0.001), R = {RUNS} runs, 100 steps per iteration; "
+         f"seconds per iteration of all runs after one warm-up iteration: the compiled program "
+         f"({COMPILED} iterations; the build apart), the same program eagerly in torch ({EAGER}), "
+         f"the previous code at `{args.old_rev}` ({OLD}; its CasADi engine, or its torch engine "
+         "for NSVGL, which had none). Default settings of each learner; lambda as shown."), "",
+        ("| learner | net | compiled s/it | build s | eager s/it | previous s/it (engine) | "
+         "previous / compiled | eager / compiled |"),
+        "|---|---|---|---|---|---|---|---|",
     ]
-    for net, theta, algo, t, c, ratio, build, instructions in rows:
-        th = "-" if theta is None else ("with" if theta else "without")
-        lines.append(f"| {net.upper()} | {th} | {algo.upper()}(0.9) | {t:.1f} | {c:.1f} | "
-                     f"{ratio:.1f} | {build:.1f} | {instructions} |")
-    lines += ["", (f"Speed-up {min(ratios):.0f}x to {max(ratios):.0f}x. Estimated wall time of "
-                   f"paper VII's table for one noise level (8 configurations x 5 runs x 12000 "
-                   f"iterations, 2 worker processes, builds included) from these rates: "
-                   f"{table_s / 60:.1f} minutes with the CasADi engine, {torch_s / 60:.0f} "
-                   "minutes with the torch engine. The measured run of the table is in "
-                   "`reports/vgl_paper7_rho0.001.md`."), ""]
+    for algo, lam, net, comp, build, eager, old in rows:
+        name = algo.upper() + ("" if lam is None else f"({lam})")
+        prev = "-" if old is None else f"{old['s']:.4f} ({old['engine']})"
+        ratio = "-" if old is None else f"{old['s'] / comp:.1f}"
+        lines.append(f"| {name} | {net.upper()} | {comp:.4f} | {build:.2f} | {eager:.3f} | "
+                     f"{prev} | {ratio} | {eager / comp:.0f} |")
     out = ROOT / "reports" / "vgl_engine_speed.md"
     out.write_text("\n".join(lines) + "\n")
     print(out)

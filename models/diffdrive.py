@@ -33,6 +33,7 @@ Examples
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -115,6 +116,21 @@ def _input_matrix(p: DiffDriveParams) -> np.ndarray:
     return np.array([[1 / p.r, 1 / p.r], [p.b / p.r, -p.b / p.r]])
 
 
+def _accelerations(lin: Any, ang: Any, tau_r: Any, tau_l: Any, p: DiffDriveParams,
+                   sign: Callable[[Any], Any]) -> tuple[Any, Any]:
+    """``(v_dot, omega_dot)`` from ``M v_dot = B tau_w - V(v) v``, the wheel torques
+    ``tau_w = tau - F_v w - F_d sgn(w)`` at the wheel rates ``w = B' v``: the robot's equations,
+    on components (numbers, arrays, torch tensors or casadi symbols alike)."""
+    mass, b = mass_matrix(p), _input_matrix(p)
+    coriolis = p.d * (p.m_T - 2 * p.m_w) * ang
+    wheel_r, wheel_l = (lin + p.b * ang) / p.r, (lin - p.b * ang) / p.r
+    tau_r = tau_r - p.F_v * wheel_r - p.F_d * sign(wheel_r)
+    tau_l = tau_l - p.F_v * wheel_l - p.F_d * sign(wheel_l)
+    force = b[0, 0] * tau_r + b[0, 1] * tau_l + coriolis * ang
+    torque = b[1, 0] * tau_r + b[1, 1] * tau_l - coriolis * lin
+    return force / mass[0, 0], torque / mass[1, 1]
+
+
 def velocity_dynamics(v: Any, u: Any, p: DiffDriveParams = DEFAULT) -> Any:
     """``[v_dot, omega_dot]`` from ``M v_dot = B (tau + tau_d) - V(v) v - F(v)``.
 
@@ -124,15 +140,78 @@ def velocity_dynamics(v: Any, u: Any, p: DiffDriveParams = DEFAULT) -> Any:
     0.04938
     """
     o = _twin.ops(v, u)
+    return o.vector(list(_accelerations(v[0], v[1], u[0] + p.tau_d_R, u[1] + p.tau_d_L, p,
+                                        o.sign)))
+
+
+def tracking_step(ns: Any, x: Any, u: Any, reference: tuple[float, float],
+                  p: DiffDriveParams = DEFAULT, disturbance: Any = None) -> Any:
+    """One RK4 step (``p.dt``) of the velocity tracking error ``x = [v - v_r, omega - omega_r]``
+    under the wheel torques ``u``: the velocity dynamics of :func:`velocity_dynamics` (without
+    ``p``'s own disturbance), for ``(B, 2)`` arrays of the namespace ``ns`` of :mod:`toolbox.xp`
+    (torch tensors with run axes, or casadi symbols, so the Jacobians come by automatic
+    differentiation).
+
+    Parameters
+    ----------
+    ns : :data:`toolbox.xp.TORCH` or :data:`toolbox.xp.CASADI`.
+    x, u : errors and torques ``(B, 2)``.
+    reference : ``(v_r, omega_r)``.
+    p : the robot (its ``tau_d_*`` are ignored: ``disturbance`` is the per-run one).
+    disturbance : wheel-torque disturbance ``(1, 2)`` (or with run axes), or ``None``.
+
+    Examples
+    --------
+    >>> import torch
+    >>> from toolbox.xp import TORCH
+    >>> z = torch.zeros(1, 2, dtype=torch.float64)
+    >>> y = tracking_step(TORCH, z, z + 1.0, (0.0, 0.0), params(F_d=0.0))
+    >>> bool(abs(y[0, 0].item() - rk4_step(np.zeros(5), np.ones(2), p=params(F_d=0.0))[3]) < 1e-15)
+    True
+    """
+    tau_r, tau_l = ns.cols(u, 0), ns.cols(u, 1)
+    if disturbance is not None:
+        tau_r, tau_l = tau_r + ns.cols(disturbance, 0), tau_l + ns.cols(disturbance, 1)
+
+    def sign(z: Any) -> Any:
+        return ns.step(z) - ns.step(-z)
+
+    def f(lin: Any, ang: Any) -> tuple[Any, Any]:
+        return _accelerations(lin, ang, tau_r, tau_l, p, sign)
+
+    dt = p.dt
+    lin, ang = ns.cols(x, 0) + reference[0], ns.cols(x, 1) + reference[1]
+    k1 = f(lin, ang)
+    k2 = f(lin + dt / 2 * k1[0], ang + dt / 2 * k1[1])
+    k3 = f(lin + dt / 2 * k2[0], ang + dt / 2 * k2[1])
+    k4 = f(lin + dt * k3[0], ang + dt * k3[1])
+    return ns.cat([lin + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]) - reference[0],
+                   ang + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]) - reference[1]])
+
+
+def holding_torque(v: np.ndarray, acc: np.ndarray, p: DiffDriveParams = DEFAULT,
+                   disturbance: np.ndarray | None = None) -> np.ndarray:
+    """The wheel torques that give the acceleration ``acc`` at the velocity ``v`` (both
+    ``(..., 2)``): :func:`velocity_dynamics` solved for ``u``, the inverse dynamics of a
+    computed-torque controller (``disturbance`` ``(..., 2)``: the one to cancel).
+
+    Examples
+    --------
+    >>> v, u = np.array([0.3, -0.2]), np.array([1.5, -0.5])
+    >>> acc = velocity_dynamics(v, u)
+    >>> bool(np.allclose(holding_torque(v, acc), u))
+    True
+    """
+    v, acc = np.asarray(v, dtype=float), np.asarray(acc, dtype=float)
     mass, b = mass_matrix(p), _input_matrix(p)
-    lin, ang = v[0], v[1]
+    lin, ang = v[..., 0], v[..., 1]
     coriolis = p.d * (p.m_T - 2 * p.m_w) * ang
-    wheel_r, wheel_l = (lin + p.b * ang) / p.r, (lin - p.b * ang) / p.r
-    tau_r = u[0] + p.tau_d_R - p.F_v * wheel_r - p.F_d * o.sign(wheel_r)
-    tau_l = u[1] + p.tau_d_L - p.F_v * wheel_l - p.F_d * o.sign(wheel_l)
-    force = b[0, 0] * tau_r + b[0, 1] * tau_l + coriolis * ang
-    torque = b[1, 0] * tau_r + b[1, 1] * tau_l - coriolis * lin
-    return o.vector([force / mass[0, 0], torque / mass[1, 1]])
+    rhs = np.stack([mass[0, 0] * acc[..., 0] - coriolis * ang,
+                    mass[1, 1] * acc[..., 1] + coriolis * lin], -1)
+    tau_w = rhs @ np.linalg.inv(b).T
+    wheel = np.stack([(lin + p.b * ang) / p.r, (lin - p.b * ang) / p.r], -1)
+    u = tau_w + p.F_v * wheel + p.F_d * np.sign(wheel) - np.array([p.tau_d_R, p.tau_d_L])
+    return u if disturbance is None else u - disturbance
 
 
 def dynamics(x: Any, u: Any, p: DiffDriveParams = DEFAULT) -> Any:

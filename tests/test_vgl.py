@@ -14,8 +14,8 @@ import torch
 from toolbox.models import diffdrive
 
 from toolbox.vgl import make_agent, references, tasks
-from toolbox.vgl.common import DTYPE, Trajectory, train, vgl_targets
-from toolbox.vgl.snvgl import greedy_control
+from toolbox.vgl.common import DTYPE, EagerPlant, flat, train
+from toolbox.xp import TORCH
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -60,86 +60,6 @@ def test_robot_pose_and_circle():
     # the centre of mass sits d ahead of the axle: diameter 2 sqrt(R_axle^2 + d^2) = 0.93 m
     assert radius.mean() == pytest.approx(tasks.CIRCLE_DIAMETER / 2, rel=0.01)
     assert radius.std() < 0.005
-
-
-def test_robot_jacobians_match_autograd():
-    task = tasks.RobotTracking(rho=1.0)
-    gen = torch.Generator().manual_seed(0)
-    x = torch.randn(2, 5, 2, generator=gen, dtype=DTYPE)
-    u = 10 * torch.randn(2, 5, 2, generator=gen, dtype=DTYPE)
-    fx, fu = task.jacobians(x, u)
-    ax, au = tasks.Task.jacobians(task, x, u)
-    torch.testing.assert_close(fx, ax, rtol=0, atol=1e-12)
-    torch.testing.assert_close(fu, au, rtol=0, atol=1e-12)
-
-
-# --- the VGL target -------------------------------------------------------------------------------
-def _critic_symmetric(agent, s: torch.Tensor) -> None:
-    """Critic ``G(x) = S x`` (``S`` symmetric): the gradient of ``V(x) = x'Sx / 2``."""
-    agent.load_state_dict({**agent.state_dict(), "critic": {"W": s.expand(agent.runs, 2, 2)}})
-
-
-@pytest.mark.parametrize("lam", [0.0, 1.0])
-def test_vgl_target_is_the_gradient_of_the_return(lam):
-    """lambda = 1: G'_0 is d/dx_0 of the trajectory's discounted cost plus gamma^T V(x_T);
-    lambda = 0: G'_t is d/dx_t of U_t + gamma V(x_{t+1}); both by autograd through the nonlinear
-    robot model and a nonlinear (tanh MLP) actor. Checks the Jacobian layout too."""
-    gamma, steps = 0.9, 6
-    task = tasks.RobotTracking(rho=0.5)
-    agent = make_agent("vgl", task, runs=2, seed=1, lam=lam, gamma=gamma)
-    # a linear symmetric critic through a second agent's Linear net, same task
-    helper = make_agent("vgl", task, runs=2, seed=1, net="linear", gamma=gamma, input_scale=1.0,
-                        gradient_scale=1.0)
-    s = torch.tensor([[3.0, 0.5], [0.5, 2.0]], dtype=DTYPE)
-    _critic_symmetric(helper, s)
-    x0 = torch.tensor([[[-0.4, 0.3]], [[0.2, -0.9]]], dtype=DTYPE)
-
-    xs, us = [x0], []
-    for _ in range(steps):
-        u = agent.actor_output(xs[-1], None)[0].detach()
-        us.append(u)
-        xs.append(task.step(xs[-1], u))
-    traj = Trajectory(torch.stack(xs, 2), torch.stack(us, 2), {})
-    xt = traj.x[:, :, :steps]
-    fx, fu = task.jacobians(xt, traj.u)
-    ux, uu = task.utility_grads(xt, traj.u)
-    pi = torch.stack([_actor_jacobian(agent, xt[:, :, t]) for t in range(steps)], 2)
-    g = helper.critic_output("critic", traj.x.reshape(2, -1, 2))[0].reshape(traj.x.shape)
-    targets = vgl_targets(g, ux, uu, fx, fu, pi, gamma, lam)
-
-    def value(x):
-        return 0.5 * ((x @ s) * x).sum(-1)
-
-    if lam == 1.0:
-        z = x0.clone().requires_grad_(True)
-        total, x = 0.0, z
-        for t in range(steps):
-            u = agent.actor_output(x, None)[0]
-            total = total + gamma ** t * task.utility(x, u)
-            x = task.step(x, u)
-        total = total + gamma ** steps * value(x)
-        want = torch.autograd.grad(total.sum(), z)[0]
-        torch.testing.assert_close(targets[:, :, 0], want, rtol=1e-10, atol=1e-10)
-    else:
-        for t in range(steps):
-            z = xt[:, :, t].clone().requires_grad_(True)
-            u = agent.actor_output(z, None)[0]
-            q = task.utility(z, u) + gamma * value(task.step(z, u))
-            want = torch.autograd.grad(q.sum(), z)[0]
-            torch.testing.assert_close(targets[:, :, t], want, rtol=1e-10, atol=1e-10)
-
-
-def _actor_jacobian(agent, x: torch.Tensor) -> torch.Tensor:
-    """``du/dx`` ``(R, B, m, n)`` by one autograd Jacobian per run and sample."""
-    out = torch.zeros(*x.shape[:2], agent.task.m, agent.task.n, dtype=DTYPE)
-    for r in range(x.shape[0]):
-        for b in range(x.shape[1]):
-            def f(z, r=r, b=b):
-                full = x.clone()
-                full[r, b] = z
-                return agent.actor_output(full, None)[0][r, b]
-            out[r, b] = torch.autograd.functional.jacobian(f, x[r, b])
-    return out
 
 
 # --- the linear-quadratic (Riccati) check ---------------------------------------------------------
@@ -204,7 +124,8 @@ def test_greedy_control_on_the_robot_uses_the_input_matrix():
     grad = torch.tensor([[[-30.0, -40.0]]], dtype=DTYPE)
     g = tasks.Task.jacobians(task, x, torch.zeros(1, 1, 2, dtype=DTYPE))[1]
     want = -(0.99 / 2) * (g[0, 0].T @ grad[0, 0]) / task.r
-    got = greedy_control(task.input_matrix(x), grad, torch.linalg.inv(task.R), 0.99)
+    agent = make_agent("snvgl", task, gamma=0.99)
+    got = agent.greedy(TORCH, EagerPlant(task).input_matrix(TORCH, x), grad)
     torch.testing.assert_close(got[0, 0], want, rtol=1e-12, atol=1e-12)
 
 
@@ -215,12 +136,15 @@ def test_recurrent_states_replayed_in_batch(net):
     task = tasks.make("diffdrive")
     agent = make_agent("vgl", task, runs=2, seed=0, net=net, horizon=8)
     traj = agent.rollout(task.reset(2, 1, torch.Generator().manual_seed(0)), 8)
-    batched = agent.critic_output("critic", *agent.flat("critic", traj, 9))[0]
-    state, seq = agent.nets["critic"].initial_state(1), []
-    for t in range(9):
-        y, state = agent.critic_output("critic", traj.x[:, :, t], state)
+    w = flat(agent.params["critic"]).detach()
+    states = traj.states["critic"]  # before each step
+    batched = agent.critic_out(TORCH, "critic", w, traj.x[:, 0, :8],
+                               states.reshape(2, 8, -1))[0]
+    state, seq = None, []
+    for t in range(8):
+        y, state = agent.critic_out(TORCH, "critic", w, traj.x[:, :, t], state)
         seq.append(y)
-    torch.testing.assert_close(batched, torch.cat(seq, 1).detach(), rtol=1e-12, atol=1e-12)
+    torch.testing.assert_close(batched, torch.cat(seq, 1), rtol=1e-12, atol=1e-12)
     assert agent.nets["critic"].recurrent
 
 

@@ -1,5 +1,5 @@
-"""NSVGL's online window against the offline VGL(lambda) target, the optimal-torque variant,
-the MJCF twin's finite-difference model, the nonlinear benchmark and the experiments' fast mode."""
+"""NSVGL's online learning, the optimal-torque variant, the MJCF twin's finite-difference model,
+the nonlinear benchmark and the experiments' fast mode."""
 
 from __future__ import annotations
 
@@ -8,30 +8,9 @@ import pytest
 import torch
 
 from toolbox.vgl import io, make_agent, tasks
-from toolbox.vgl.common import DTYPE, evaluate, input_jacobian, train, vgl_targets
+from toolbox.vgl.common import DTYPE, evaluate, train
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
-
-
-@pytest.mark.parametrize("lam", [0.0, 0.7, 1.0])
-def test_nsvgl_window_target_is_the_truncated_vgl_target(lam):
-    """The n-step target NSVGL applies to the oldest state of its window equals the offline
-    VGL(lambda) target (:func:`vgl_targets`) of that trajectory segment, bootstrapped by the
-    lambda-critic at the window's end (robot, tanh MLP networks, nonlinear model)."""
-    task = tasks.make("diffdrive", rho=0.5)
-    agent = make_agent("nsvgl", task, runs=2, seed=3, lam=lam, n_steps=6, horizon=6)
-    traj = agent.rollout(task.reset(2, 1, torch.Generator().manual_seed(1)), 6)
-    window = [agent.transition(traj.x[:, :, t], traj.u[:, :, t], None, None)[0] for t in range(6)]
-    online = agent.window_target(window, traj.x[:, :, 6], None)
-
-    xt = traj.x[:, :, :6]
-    fx, fu = task.jacobians(xt, traj.u)
-    ux, uu = task.utility_grads(xt, traj.u)
-    pi = torch.stack([input_jacobian(lambda z: agent.actor_output(z, None)[0], xt[:, :, t])[1]
-                      for t in range(6)], 2)
-    g = agent.critic_output("critic_lambda", traj.x.reshape(2, -1, 2))[0].reshape(traj.x.shape)
-    offline = vgl_targets(g.detach(), ux, uu, fx, fu, pi, agent.config.gamma, lam)
-    torch.testing.assert_close(online, offline[:, :, 0], rtol=1e-12, atol=1e-12)
 
 
 def test_nsvgl_learns_and_round_trips(tmp_path):

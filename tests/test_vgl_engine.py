@@ -1,143 +1,183 @@
-"""The CasADi engine (:mod:`toolbox.vgl.engine_casadi`) against the torch engine: from the same
-initial weights and the same random stream, the same weights, learning curves, value gradients
-and trajectories, to 1e-9 relative, for every supported network and algorithm; the command line's
-``--engine``; and the refusals."""
+"""The value-gradient learners' one source against closed forms, on both runners: the VGL(1)
+target is the gradient of the trajectory's discounted return (central finite differences of
+rollouts, closed loop for the actor-critic learners, open loop for the critic-only one); NSVGL's
+window target likewise; the robot's automatic-differentiation Jacobians against finite
+differences of its RK4 step; the compiled and the eager runner of one program give one learning
+run; the command line's ``--engine``."""
 
 from __future__ import annotations
 
 import json
 
+import casadi as ca
 import numpy as np
 import pytest
 import torch
 
-from toolbox.vgl import engine_casadi, io, make_agent, tasks
-from toolbox.vgl.common import evaluate, train
-
-RTOL = 1e-9
-
+from toolbox.vgl import io, make_agent, tasks
+from toolbox.vgl.common import DTYPE, EagerPlant, EagerRunner, evaluate, train
+from toolbox.vgl.engine_casadi import CasadiRunner, TracedPlant
+from toolbox.xp import CASADI, TORCH
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
-
-def _pair(algo: str, plant: str = "diffdrive", runs: int = 2, seed: int = 1, spread: float = 0.0,
-          **options):
-    agents = []
-    for _ in range(2):
-        task = tasks.make(plant, rho=0.5) if plant == "diffdrive" else tasks.make(plant)
-        if spread:
-            task.spread = spread
-        agents.append(make_agent(algo, task, runs=runs, seed=seed, **options))
-    return agents
+GAMMA, STEPS, EPS = 0.9, 8, 1e-6
+X0 = torch.tensor([[[0.2, -0.3]], [[-0.25, 0.4]]], dtype=DTYPE)  # wheels turning: sgn is smooth
 
 
-def _close(a: np.ndarray, b: np.ndarray, what: str) -> float:
-    """Largest difference relative to the largest magnitude (so near-zero entries do not make a
-    relative error meaningless); asserts it is below :data:`RTOL`."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    assert a.shape == b.shape, what
-    assert np.array_equal(np.isnan(a), np.isnan(b)), what
-    ok = ~np.isnan(a)
-    scale = max(float(np.max(np.abs(a[ok]))) if ok.any() else 0.0, 1e-300)
-    err = float(np.max(np.abs(a[ok] - b[ok]))) / scale if ok.any() else 0.0
-    assert err < RTOL, f"{what}: relative difference {err:.2e}"
-    return err
+def _agent(algo: str, **options):
+    """Two runs on the robot (friction and Coulomb terms on, no disturbance: plant = model),
+    tanh MLP networks, lambda = 1, the critic zero (so the bootstrap at x_T is 0)."""
+    task = tasks.make("diffdrive", rho=0.5)
+    agent = make_agent(algo, task, runs=2, seed=3, gamma=GAMMA, horizon=STEPS, lam=1.0,
+                       **options)
+    state = agent.state_dict()
+    for name in state:
+        if name != "actor":
+            state[name] = {k: torch.zeros_like(v) for k, v in state[name].items()}
+    agent.load_state_dict(state)
+    task.disturbance = None
+    return agent
 
 
-def _compare(ta, ca_, rt, rc) -> float:
-    worst = max(_close(rt.mse, rc.mse, "mse"), _close(rt.gradient, rc.gradient, "gradient"))
-    np.testing.assert_array_equal(rt.diverged_at, rc.diverged_at)
-    for key in ("x", "u"):
-        worst = max(worst, _close(rt.first[key], rc.first[key], f"first {key}"),
-                    _close(rt.last[key], rc.last[key], f"last {key}"))
-    for net, weights in ta.params.items():
-        for name, w in weights.items():
-            worst = max(worst, _close(w.detach().numpy(),
-                                      ca_.params[net][name].detach().numpy(), f"{net}.{name}"))
-    assert ta.iterations_done == ca_.iterations_done
-    assert torch.equal(ta.active, ca_.active)
-    return worst
+def _return(agent, x0: torch.Tensor, controls: torch.Tensor | None = None) -> torch.Tensor:
+    """``sum_t gamma^t U(x_t, u_t)`` over ``STEPS`` steps from ``x0``: the agent's own controls
+    (closed loop), or the given ones (open loop)."""
+    task = agent.task
+    if controls is None:
+        traj = agent.rollout(x0, STEPS)
+        x, u = traj.x[:, :, :STEPS], traj.u
+    else:
+        xs = [x0]
+        for t in range(STEPS - 1):
+            xs.append(task.step(xs[-1], controls[:, :, t]))
+        x, u = torch.stack(xs, 2), controls
+    discount = GAMMA ** torch.arange(STEPS, dtype=DTYPE)
+    return ((task.utility(x, u) * discount).sum(-1))
 
 
-CASES = [(algo, net, theta) for algo in ("vgl", "snvgl")
-         for net, theta in (("mlp", None), ("rnf", True), ("rnf", False), ("tsrnf", True),
-                            ("tsrnf", False))]
+def _return_gradient(agent, open_loop: bool) -> np.ndarray:
+    """Central differences of :func:`_return` in ``x0`` ``(R, 1, n)``."""
+    controls = agent.rollout(X0, STEPS).u if open_loop else None
+    out = np.zeros(X0.shape)
+    for i in range(2):
+        step = torch.zeros_like(X0)
+        step[..., i] = EPS
+        diff = _return(agent, X0 + step, controls) - _return(agent, X0 - step, controls)
+        out[:, :, i] = (diff / (2 * EPS)).numpy()
+    return out
 
 
-@pytest.mark.parametrize("algo,net,theta", CASES)
-def test_engines_agree_on_the_robot(algo, net, theta):
-    """Three iterations of 15 steps (rho = 0.5: friction and disturbances matter), two runs."""
-    options = {} if theta is None else {"net_options": {"theta": theta}}
-    ta, tc = _pair(algo, net=net, lam=0.9, horizon=15, **options)
-    rt = train(ta, 3, seed=4)
-    rc = engine_casadi.train(tc, 3, seed=4)
-    assert rt.summary()["diverged"] == 0
-    _compare(ta, tc, rt, rc)
+def _target0(agent, runner: str) -> np.ndarray:
+    """``p_0`` of the learner's backward fold (``lambda = 1``: ``G'_0``), on one runner."""
+    w = agent.weights()
+    dist = agent.disturbance()
+    if runner == "torch":
+        run = EagerRunner(EagerPlant(agent.task))
+        return agent.backward(run, w, agent.rollout_fold(run, w, X0, dist, STEPS),
+                              STEPS)[0].numpy()
+    run = CasadiRunner(TracedPlant(agent.task))
+    ws = {k: ca.MX.sym(k, 1, v.shape[-1]) for k, v in w.items()}
+    x0, d = ca.MX.sym("x0", 1, 2), ca.MX.sym("d", 1, 2)
+    p0 = agent.backward(run, ws, agent.rollout_fold(run, ws, x0, d, STEPS), STEPS)[0]
+    fun = ca.Function("p0", [*ws.values(), x0, d], [p0])
+    return np.stack([np.array(fun(*[w[k][r].numpy() for k in ws], X0[r].numpy(),
+                                  dist[r].numpy())) for r in range(2)])
+
+
+@pytest.mark.parametrize("runner", ["torch", "casadi"])
+@pytest.mark.parametrize("algo,open_loop", [("vgl", False), ("snvgl", True)])
+def test_vgl_target_is_the_gradient_of_the_return(algo, open_loop, runner):
+    """lambda = 1 and a zero critic: VGL's G'_0 = U_x + A_x' U_u + gamma (F_x + F_u A_x)' p_1 is
+    the gradient of the closed-loop discounted return (the tanh MLP actor differentiated along
+    with the nonlinear robot); SNVGL's G'_0 = U_x + gamma F_x' p_1 (no actor term) that of the
+    return with the controls held. Finite differences of rollouts; tolerance 1e-6 relative."""
+    agent = _agent(algo)
+    want = _return_gradient(agent, open_loop)
+    got = _target0(agent, runner)
+    np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6 * np.abs(want).max())
+    assert np.abs(want).max() > 0.1
+
+
+def test_nsvgl_window_target_is_the_gradient_of_the_return():
+    """NSVGL's n-step target of its window's oldest entry (n = the trajectory, lambda = 1, zero
+    lambda-critic) is the gradient of the closed-loop return over the window."""
+    agent = _agent("nsvgl", n_steps=STEPS)
+    want = _return_gradient(agent, open_loop=False)
+    traj = agent.rollout(X0, STEPS)
+    plant, w = EagerPlant(agent.task), agent.weights()
+    states = agent.initial_states(1)
+    with torch.enable_grad():
+        entries = [plant.held(agent.entry, traj.x[:, :, t], traj.u[:, :, t],
+                              states["critic_lambda"], states["actor"], w["actor"])[0]
+                   for t in range(STEPS)]
+        target = plant.held(agent.window_target, w["critic_lambda"], torch.cat(entries, -1),
+                            traj.x[:, :, STEPS], states["critic_lambda"])[0]
+    np.testing.assert_allclose(target.numpy(), want, rtol=1e-6,
+                               atol=1e-6 * np.abs(want).max())
+
+
+@pytest.mark.parametrize("runner", ["torch", "casadi"])
+def test_robot_jacobians_by_ad_match_finite_differences(runner):
+    """F_x, F_u of the robot's RK4 step (models/diffdrive.tracking_step) by torch autograd and
+    by CasADi AD, against central differences of the step (tolerance 1e-7 relative)."""
+    task = tasks.RobotTracking(rho=1.0)
+    gen = torch.Generator().manual_seed(0)
+    x = torch.randn(1, 3, 2, generator=gen, dtype=DTYPE)
+    u = 10 * torch.randn(1, 3, 2, generator=gen, dtype=DTYPE)
+    if runner == "torch":
+        fx, fu = (np.stack([r.numpy() for r in rows], -2)
+                  for rows in EagerPlant(task).jacobians(TORCH, x, u))
+    else:
+        rows = TracedPlant(task).jacobians(CASADI, ca.DM(x[0].numpy()), ca.DM(u[0].numpy()))
+        fx, fu = (np.stack([np.array(r) for r in part], -2)[None] for part in rows)
+    for got, arg in ((fx, 0), (fu, 1)):
+        for j in range(2):
+            step = torch.zeros(1, 3, 2, dtype=DTYPE)
+            step[..., j] = 1e-6 if arg == 0 else 1e-5
+            plus = task.step(x + step, u) if arg == 0 else task.step(x, u + step)
+            minus = task.step(x - step, u) if arg == 0 else task.step(x, u - step)
+            fd = ((plus - minus) / (2 * step[0, 0, j])).detach().numpy()
+            np.testing.assert_allclose(got[..., :, j], fd, rtol=1e-7, atol=1e-9)
 
 
 @pytest.mark.parametrize("algo,options", [
+    ("vgl", {"net": "tsrnf"}),
     ("dhp", {"net": "fnn"}),
-    ("torque", {"net": "tsrnf"}),
-    ("snvgl", {"net": "rnf", "solve_iterations": 3, "lam": 0.5}),
-    ("vgl", {"net": "mlp", "batch": 3, "lam": 0.7}),
+    ("snvgl", {"net": "rnf", "solve_iterations": 2}),
+    ("torque", {"net": "tsrnf", "net_options": {"theta": False}}),
+    ("nsvgl", {"net": "tsrnf", "n_steps": 4}),
+    ("vgl", {"net": "mlp", "batch": 3}),
 ])
-def test_engines_agree_on_the_variants(algo, options):
-    """DHP, optimal torque (no solve), several solve iterations, exploring starts (batch 3)."""
-    ta, tc = _pair(algo, horizon=10, spread=1.1 if options.get("batch") else 0.0, **options)
-    _compare(ta, tc, train(ta, 2, seed=2), engine_casadi.train(tc, 2, seed=2))
+def test_the_two_runners_of_one_program_learn_alike(algo, options):
+    """The compiled program and the eager one, same weights and random stream: the same
+    weights, curves and trajectories after two iterations (1e-9 relative; the arithmetic is the
+    same, its order differs)."""
+    results, agents = [], []
+    for engine in ("torch", "casadi"):
+        task = tasks.make("diffdrive", rho=0.5)
+        task.spread = 1.1
+        agent = make_agent(algo, task, runs=2, seed=1, horizon=8, **options)
+        results.append(train(agent, 2, seed=2, engine=engine))
+        agents.append(agent)
+    assert agents[1].engine == "casadi" and results[0].summary()["diverged"] == 0
+    np.testing.assert_allclose(results[1].mse, results[0].mse, rtol=1e-9)
+    np.testing.assert_allclose(results[1].last["x"], results[0].last["x"], rtol=1e-9, atol=1e-12)
+    for name, w in agents[0].weights().items():
+        np.testing.assert_allclose(agents[1].weights()[name], w, rtol=1e-9, atol=1e-12)
 
 
-def test_engines_agree_on_the_linear_quadratic_check():
-    ta, tc = _pair("vgl", plant="lq", net="linear", lam=0.5, horizon=20, batch=2)
-    _compare(ta, tc, train(ta, 3, seed=0), engine_casadi.train(tc, 3, seed=0))
-
-
-def test_divergence_is_detected_alike():
-    """A learning rate that blows the runs up: the same runs retire at the same iteration, get
-    their initial weights back, and the curves carry NaN alike."""
-    ta, tc = _pair("vgl", runs=3, net="mlp", horizon=20, lr_critic=40.0, lr_actor=40.0)
-    rt, rc = train(ta, 6, seed=0), engine_casadi.train(tc, 6, seed=0)
-    assert (rt.diverged_at >= 0).any()
-    _compare(ta, tc, rt, rc)
-
-
-def test_training_continues_where_it_stopped():
-    ta, tc = _pair("snvgl", net="tsrnf", horizon=10)
-    engine = engine_casadi.CasadiEngine(tc)
-    train(ta, 2, seed=0)
-    engine_casadi.train(tc, 2, seed=0, engine=engine)
-    _compare(ta, tc, train(ta, 2, seed=1), engine_casadi.train(tc, 2, seed=1, engine=engine))
-
-
-def test_paper7_report_has_the_table_columns(tmp_path):
-    from toolbox.experiments import vgl_robot
-
-    rows = [{"rho": 0.001, "net": net, "algo": algo, "theta": theta, "mse_all_iter": 0.1,
-             "mse_final_iter": 0.05, "mse_all_iter_per_run": [0.1], "mse_final_iter_per_run":
-             [0.05], "diverged": 0, "wall_s": 1.0, "build_s": 0.5, "curve_every": 1}
-            for net in ("rnf", "tsrnf") for algo in ("vgl", "snvgl") for theta in (True, False)]
-    out = {"rho": 0.001, "runs": 1, "iterations": 2, "seed": 0, "engine": "casadi", "jobs": 2,
-           "wall_s": 9.0, "rows": rows}
-    md, data = vgl_robot.write_paper7(out, tmp_path)
-    text = md.read_text()
-    assert "| rho | net | algorithm | theta | MSE all iterations | MSE last iteration |" in text
-    assert text.count("| 0.001 | ") == 8 and "--paper7 --engine casadi" in text
-    assert json.loads(data.read_text())["rows"][0]["net"] == "rnf"
-
-
-def test_unsupported_agents_are_refused():
-    with pytest.raises(ValueError, match="not supported by the casadi engine"):
-        engine_casadi.train(make_agent("nsvgl", tasks.make("diffdrive"), horizon=5), 1)
-    with pytest.raises(ValueError, match="not supported by the casadi engine"):
-        engine_casadi.train(make_agent("vgl", tasks.make("nonlinear2"), horizon=5), 1)
-    with pytest.raises(ValueError, match="iterations=0"):
-        engine_casadi.train(make_agent("vgl", tasks.make("diffdrive"), horizon=5), 0)
+def test_where_the_compiled_path_does_not_apply():
+    """The MuJoCo twin and nonlinear2 train eagerly by default; asking for casadi is refused."""
+    assert make_agent("vgl", tasks.make("nonlinear2"), horizon=5).engine == "torch"
+    with pytest.raises(ValueError, match="plant nonlinear2 is not traceable by CasADi"):
+        train(make_agent("vgl", tasks.make("nonlinear2"), horizon=5), 1, engine="casadi")
+    assert tasks.TRACEABLE == tuple(p for p in ("diffdrive", "lq") if tasks.make(p).traceable)
 
 
 @pytest.mark.parametrize("args,match", [
-    (["diffdrive", "--algo", "nsvgl"], "--engine casadi: --algo nsvgl is not supported"),
-    (["mjcf:diffdrive", "--algo", "vgl"], "--engine casadi: plant mjcf:diffdrive is not"),
-    (["cartpole", "--algo", "hdp-lambda"], "--engine casadi does not apply to --algo hdp-lambda"),
+    (["nonlinear2", "--algo", "nsvgl"], "--engine casadi does not apply to plant nonlinear2"),
+    (["mjcf:diffdrive", "--algo", "vgl"], "--engine casadi does not apply to plant mjcf:diff"),
 ])
 def test_cli_refuses_the_casadi_engine_where_it_does_not_apply(args, match, capsys):
     from toolbox.cli import main
@@ -147,28 +187,28 @@ def test_cli_refuses_the_casadi_engine_where_it_does_not_apply(args, match, caps
     assert match in err and len(err.strip().splitlines()) == 1
 
 
-def test_cli_casadi_engine_saves_what_evaluate_replays(tmp_path, capsys, monkeypatch):
-    """``--engine casadi`` trains the numbers ``--engine torch`` trains; the saved agent is an
-    ordinary torch agent that ``toolbox evaluate`` replays (trajectories shortened to 10 steps
-    to keep the test quick)."""
+def test_cli_default_is_the_fast_path_and_evaluate_replays_it(tmp_path, capsys, monkeypatch):
+    """``toolbox train`` compiles without a flag and learns what ``--engine torch`` learns; the
+    saved agent is an ordinary agent that ``toolbox evaluate`` replays (10-step trajectories to
+    keep the test quick)."""
     from toolbox.cli import main
     from toolbox.vgl import cli as vgl_cli
 
     real = vgl_cli.make_config
     monkeypatch.setattr(vgl_cli, "make_config",
                         lambda algo, **options: real(algo, **{**options, "horizon": 10}))
-
     common = ["train", "diffdrive", "--algo", "vgl", "--net", "tsrnf", "--iterations", "2",
               "--runs", "2", "--seed", "3", "--json"]
     reports = {}
-    for engine in ("torch", "casadi"):
-        folder = tmp_path / engine
-        assert main([*common, "--engine", engine, "--save", str(folder)]) == 0
+    for engine in ("torch", None):
+        folder = tmp_path / str(engine)
+        flag = [] if engine is None else ["--engine", engine]
+        assert main([*common, *flag, "--save", str(folder)]) == 0
         reports[engine] = json.loads(capsys.readouterr().out)
-    assert reports["casadi"]["engine"] == "casadi" and reports["torch"]["engine"] == "torch"
-    np.testing.assert_allclose(reports["casadi"]["mse_all_iter_per_run"],
-                               reports["torch"]["mse_all_iter_per_run"], rtol=RTOL)
-    assert main(["evaluate", str(tmp_path / "casadi"), "--steps", "50", "--json"]) == 0
+    assert reports[None]["engine"] == "casadi" and reports["torch"]["engine"] == "torch"
+    np.testing.assert_allclose(reports[None]["mse_all_iter_per_run"],
+                               reports["torch"]["mse_all_iter_per_run"], rtol=1e-9)
+    assert main(["evaluate", str(tmp_path / "None"), "--steps", "50", "--json"]) == 0
     replay = json.loads(capsys.readouterr().out)
     agent, _ = io.load(tmp_path / "torch")
     np.testing.assert_allclose(replay["mse_per_run"], evaluate(agent, 50)["mse_per_run"],

@@ -13,5 +13,5 @@ def test_notebook_runs_in_fast_mode(run_notebook):
     lqr = float(text.split("LQR MSE ")[1].split(",")[0])
     assert 0.15 < lqr < 0.3  # the LQR reference of tests/test_vgl.py's task
     assert float(text.split("largest move of a membership centre: ")[1].split()[0]) > 0
-    gap = float(text.split("between the engines: ")[1].split()[0])
-    assert gap < 1e-9  # the CasADi engine repeats the torch engine's numbers
+    gap = float(text.split("between the two runners: ")[1].split()[0])
+    assert gap < 1e-9  # the compiled program repeats the eager one's numbers

@@ -167,9 +167,10 @@ def register(subparsers: Any) -> None:
     train.add_argument("--iterations", type=count, default=None,
                        help="value-gradient family: training iterations (default: 12000)")
     train.add_argument("--engine", choices=("torch", "casadi"), default=None,
-                       help="torch or casadi: value-gradient family, the same algorithm as one "
-                       "CasADi function per iteration; adhdp, nshdp, grhdp, the internal cycles "
-                       "compiled and run only for the runs that need them (default: torch)")
+                       help="torch or casadi: value-gradient family, the same program eagerly in "
+                       "torch or compiled by CasADi (default: casadi where the plant is traceable); "
+                       "adhdp, nshdp, grhdp, the internal cycles compiled and run only for the "
+                       "runs that need them (default: torch)")
     train.add_argument("--json", action="store_true", help="print one JSON object")
     train.add_argument("--save", metavar="DIR", default=None,
                        help="save the trained agents into this folder (default: not saved)")

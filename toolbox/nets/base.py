@@ -23,7 +23,7 @@ True
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import torch
 
@@ -119,6 +119,21 @@ class MLPNet:
         >>> MLPNet(1, 1, 1).initial_state(4) is None
         True
         """
+
+    def apply(self, ns: Any, w: Any, x: Any, state: Any = None) -> tuple[Any, None]:
+        """Outputs ``(B, n_out)`` for inputs ``(B, n_in)``, the weights one flat row ``(1, P)``
+        (``W1`` then ``W2``), any namespace of :mod:`toolbox.xp` (the MLP's own
+        :meth:`~toolbox.nets.mlp.BatchedMLP.apply`); ``state`` is ignored.
+
+        Examples
+        --------
+        >>> import casadi as ca
+        >>> from toolbox.xp import CASADI
+        >>> net = MLPNet(1, 2, 1, n_hidden=0, shortcut=True, bias=False)
+        >>> float(net.apply(CASADI, ca.DM([[1.0, 2.0]]), ca.DM([[1.0, 1.0]]))[0])
+        3.0
+        """
+        return self.mlp.apply(ns, w, x), None
 
     def forward(self, params: Params, x: torch.Tensor,
                 state: torch.Tensor | None = None) -> tuple[torch.Tensor, None]:

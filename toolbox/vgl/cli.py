@@ -2,9 +2,10 @@
 value-gradient family (called from :mod:`toolbox.train_cli`, which parses the options and
 refuses those this family does not read, :data:`TRAIN_OPTIONS`).
 
-``--engine casadi`` trains with :mod:`toolbox.vgl.engine_casadi` (the same algorithm, one CasADi
-function per iteration) instead of torch; the saved weights are the same kind either way, so
-``toolbox evaluate`` replays a casadi-trained agent with the torch agent.
+Training runs on the compiled path (:mod:`toolbox.vgl.engine_casadi`) wherever the plant is
+traceable (``diffdrive``, ``lq``) and eagerly in torch elsewhere; ``--engine torch`` runs the same
+program eagerly anyway (for debugging), ``--engine casadi`` insists on the compiled one. The saved
+weights are the same kind either way, so ``toolbox evaluate`` replays any of them.
 
 Examples
 --------
@@ -26,14 +27,12 @@ from typing import Any
 from toolbox.adp.common import check_fraction
 from toolbox.base import Interrupted, NotWritten, attempt_write, emit_json
 from toolbox.vgl import ALGORITHMS, io, make_agent, make_config, tasks
-from toolbox.vgl.common import evaluate, train
+from toolbox.vgl.common import ENGINES, evaluate, train
 from toolbox.vgl.tasks import check_rho
 
 #: the ``train`` options (destination names) this family reads
 TRAIN_OPTIONS = ("lam", "gamma", "lr_critic", "lr_actor", "runs", "net", "no_theta", "rho",
                  "iterations", "save", "overwrite", "engine")
-#: the engines ``--engine`` chooses between (:mod:`toolbox.vgl.engine_casadi` for ``casadi``)
-ENGINES = ("torch", "casadi")
 #: defaults: five runs (paper VII's tables), the seed's 12000 iterations of 100 steps
 DEFAULT_RUNS = 5
 DEFAULT_ITERATIONS = 12000
@@ -54,11 +53,11 @@ def settings(args: argparse.Namespace) -> dict[str, Any]:
     Traceback (most recent call last):
     ...
     ValueError: --lambda does not apply to --algo dhp (DHP is VGL(0)); allowed with: vgl, ...
-    >>> ns.algo, ns.lam, ns.engine = "nsvgl", None, "casadi"
+    >>> ns.plant, ns.algo, ns.lam, ns.engine = "nonlinear2", "nsvgl", None, "casadi"
     >>> settings(ns)
     Traceback (most recent call last):
     ...
-    ValueError: --engine casadi: --algo nsvgl is not supported by the casadi engine; allowed: ...
+    ValueError: --engine casadi does not apply to plant nonlinear2; allowed with: diffdrive, lq ...
     """
     if args.algo not in ALGORITHMS:
         raise ValueError(f"--algo {args.algo!r} is not known; allowed: {', '.join(ALGORITHMS)}")
@@ -104,15 +103,12 @@ def settings(args: argparse.Namespace) -> dict[str, Any]:
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"{flag}={value!r} is not allowed; allowed: an integer >= 1")
     make_config(args.algo, **config)
-    engine = getattr(args, "engine", None) or "torch"
-    if engine not in ENGINES:
+    engine = getattr(args, "engine", None)
+    if engine is not None and engine not in ENGINES:
         raise ValueError(f"--engine {engine!r} is not known; allowed: {', '.join(ENGINES)}")
-    if engine == "casadi":
-        from toolbox.vgl.engine_casadi import unsupported
-
-        reason = unsupported(args.algo, args.plant, config["net"])
-        if reason is not None:
-            raise ValueError(f"--engine casadi: {reason} (or use --engine torch)")
+    if engine == "casadi" and args.plant not in tasks.TRACEABLE:
+        raise ValueError(f"--engine casadi does not apply to plant {args.plant}; allowed with: "
+                         f"{', '.join(tasks.TRACEABLE)} (leave --engine out for the default)")
     return {"plant": args.plant, "rho": rho, "config": make_config(args.algo, **config).__dict__,
             "runs": runs, "iterations": iterations, "engine": engine}
 
@@ -126,7 +122,7 @@ def train_command(args: argparse.Namespace) -> int:
     ...     lr_actor=None, runs=2, net=None, no_theta=False, rho=None, iterations=2, save=None,
     ...     seed=0, json=False)
     >>> train_command(ns)  # doctest: +ELLIPSIS
-    vgl (mlp) on lq: MSE all iterations ..., last iteration ..., 2 runs, diverged 0, ... s
+    vgl (mlp) [casadi] on lq: MSE all iterations ..., last iteration ..., 2 runs, diverged 0, ... s
     0
     """
     s = settings(args)
@@ -134,16 +130,11 @@ def train_command(args: argparse.Namespace) -> int:
     config = make_config(args.algo, **s["config"])
     agent = make_agent(args.algo, task, runs=s["runs"], seed=args.seed, config=config)
     try:
-        if s["engine"] == "casadi":
-            from toolbox.vgl import engine_casadi
-
-            result = engine_casadi.train(agent, s["iterations"], seed=args.seed)
-        else:
-            result = train(agent, s["iterations"], seed=args.seed)
+        result = train(agent, s["iterations"], seed=args.seed, engine=s["engine"])
     except KeyboardInterrupt:
         return _interrupted(args, s, agent)
     summary = result.summary()
-    report = {"plant": s["plant"], "algo": args.algo, "net": config.net, "engine": s["engine"],
+    report = {"plant": s["plant"], "algo": args.algo, "net": config.net, "engine": agent.engine,
               "theta": config.net_options.get("theta", True) if config.net in _RECURRENT else None,
               "lambda": getattr(config, "lam", 0.0), "gamma": config.gamma, "rho": s["rho"],
               "seed": args.seed, **summary}
@@ -151,7 +142,7 @@ def train_command(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(report | {"saved": None if failure or not args.save else args.save})
     else:
-        engine_note = " [casadi]" if s["engine"] == "casadi" else ""
+        engine_note = f" [{agent.engine}]"
         print(f"{args.algo} ({config.net}){engine_note} on {s['plant']}: MSE all iterations "
               f"{_fmt(summary['mse_all_iter'])}, last iteration "
               f"{_fmt(summary['mse_final_iter'])}, {summary['runs']} runs, diverged "

@@ -1,16 +1,25 @@
-"""What every value-gradient learner shares: networks, the VGL(lambda) target, the losses, the
-agent bases (:class:`Agent`, :class:`ActorCritic`), the batched loop.
+"""What every value-gradient learner shares: the one-source helpers, the agent template, the loop.
 
-An agent holds ``R`` independent runs: every weight tensor has a leading run dimension, every
-per-run quantity (learning-rate mask, divergence flag) is a tensor of shape ``(R,)``. Networks are
-any :class:`toolbox.nets.BatchedNet` (``mlp``, ``fnn``, ``rnf``, ``tsrnf`` from
-:func:`toolbox.nets.make_net`, or :class:`Linear` for the linear-quadratic check); gradients are
-taken by :mod:`torch.autograd`. Recurrent networks are unrolled along the trajectory in the
-forward pass; their weights are learned through the current step only (the recurrent state is
-treated as an input: truncated, not back-propagated through time).
+Every learner is written once, against the array namespace ``ns`` of :mod:`toolbox.xp`, as a
+*program*: a few folds of per-step functions over a trajectory (:meth:`Agent.program`). A runner
+executes it:
 
-Layout convention: a Jacobian ``F_x[..., i, j] = d f_i / d x_j`` has the output as its row, so a
-gradient travels backwards through it as ``F_x' p`` (:func:`vgl_targets`).
+* :class:`EagerRunner`: torch, eagerly, on tensors with a leading run axis ``(R, B, n)``;
+  gradients by :mod:`torch.autograd`; the plant is the task itself (:class:`EagerPlant`: any task,
+  the MuJoCo twin included);
+* :class:`toolbox.vgl.engine_casadi.CasadiRunner`: the same program traced once for one run on
+  CasADi symbols (the folds become ``mapaccum``, the plant the task's own equations,
+  differentiated algorithmically), compiled and mapped over the runs: the fast path, the default
+  wherever the plant can be traced (:func:`toolbox.vgl.engine_casadi.unsupported`).
+
+Shape convention (:mod:`toolbox.xp`): every quantity is a ``(B, k)`` matrix (``B`` samples); a
+network's weights are one flat row ``(1, P)`` per run; a Jacobian ``d y / d x`` is the list of its
+rows, each ``(B, n)`` (row ``i`` = output ``i``), so a gradient travels backwards through it as
+:func:`rmatvec`. The agent keeps its weights as named tensors ``(R, ...)`` (:attr:`Agent.params`)
+for saving and plotting, flattened for a program and written back after it.
+
+Recurrent networks carry their state along the trajectory; their weights are learned through
+the current step only (the state is an input: truncated, not back-propagated through time).
 """
 
 from __future__ import annotations
@@ -18,8 +27,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -28,6 +38,8 @@ from toolbox.adp.common import check_fraction, check_positive
 from toolbox.base import DTYPE
 from toolbox.nets import KINDS, make_net
 from toolbox.progress import progress
+from toolbox.vgl import engine_casadi
+from toolbox.xp import TORCH, Namespace
 
 #: a weight larger than this in magnitude counts as divergence
 EXPLODED = 1e6
@@ -35,9 +47,11 @@ EXPLODED = 1e6
 MSE_EXPLODED = 1e8
 #: the approximators an agent accepts (``linear``: the LQ check's ``y = W x``)
 NETS = tuple(KINDS) + ("linear",)
+#: how an agent can be trained: the compiled CasADi program or eager torch (the same program)
+ENGINES = ("casadi", "torch")
 
 Params = dict[str, torch.Tensor]
-States = dict[str, torch.Tensor | None]
+States = dict[str, Any]
 
 
 class Linear:
@@ -80,9 +94,21 @@ class Linear:
         True
         """
 
+    def apply(self, ns: Namespace, w: Any, x: Any, state: Any = None) -> tuple[Any, None]:
+        """``x W`` for the flat weight row ``w`` ``(1, n_in n_out)`` and inputs ``x`` ``(B, n_in)``.
+
+        Examples
+        --------
+        >>> import casadi as ca
+        >>> from toolbox.xp import CASADI
+        >>> Linear(1, 2, 1).apply(CASADI, ca.DM([[1.0, 2.0]]), ca.DM([[3.0, 4.0]]))[0]
+        DM(11)
+        """
+        return ns.matmul(x, ns.reshape(w, self.n_in, self.n_out)), None
+
     def forward(self, params: Params, x: torch.Tensor,
                 state: torch.Tensor | None = None) -> tuple[torch.Tensor, None]:
-        """``x W`` for ``x`` ``(R, B, n_in)``.
+        """``x W`` for ``x`` ``(R, B, n_in)``: :meth:`apply` on torch.
 
         Examples
         --------
@@ -90,7 +116,7 @@ class Linear:
         ...                         torch.ones(1, 1, 1, dtype=DTYPE))[0].item()
         2.0
         """
-        return torch.bmm(x, params["W"]), None
+        return self.apply(TORCH, flat(params), x)
 
 
 def make_network(kind: str, runs: int, n_in: int, n_out: int, generator: torch.Generator,
@@ -114,154 +140,185 @@ def make_network(kind: str, runs: int, n_in: int, n_out: int, generator: torch.G
     return make_net(kind, runs, n_in, n_out, generator=generator, dtype=DTYPE, **options)
 
 
-def vgl_targets(g: torch.Tensor, u_x: torch.Tensor, u_u: torch.Tensor, f_x: torch.Tensor,
-                f_u: torch.Tensor, pi_x: torch.Tensor | None, gamma: float,
-                lam: float) -> torch.Tensor:
-    """The VGL(lambda) targets ``G'_t`` along a trajectory (``docs/vgl.md`` section 2), backwards::
-
-        G'_t = dU/dx + gamma F_x' p_{t+1} + pi_x' [dU/du + gamma F_u' p_{t+1}]
-        p_t  = lambda G'_t + (1 - lambda) G_t,   p_T = G_T  (the critic bootstraps the end)
-
-    Parameters
-    ----------
-    g : critic outputs ``G_t`` ``(..., T + 1, n)`` at ``x_0 .. x_T``.
-    u_x, u_u : utility gradients ``(..., T, n)``, ``(..., T, m)``.
-    f_x, f_u : model Jacobians ``(..., T, n, n)``, ``(..., T, n, m)`` (row = output).
-    pi_x : policy Jacobians ``du/dx`` ``(..., T, m, n)``; ``None`` drops the policy term
-        (critic-only learners, whose control satisfies ``dU/du + gamma F_u' G = 0``).
-    gamma, lam : discount and trace parameter; ``lam = 0`` gives DHP's one-step target.
-
-    Returns
-    -------
-    ``(..., T, n)`` targets.
+# --- weights as flat rows -------------------------------------------------------------------------
+def flat(params: Params) -> torch.Tensor:
+    """The runs' weights as one flat row per run ``(R, 1, P)``: every tensor in dict order, each
+    in C order (the order every network's ``apply`` reads). Differentiable.
 
     Examples
     --------
-    >>> one = torch.ones(1, 1, 1)
-    >>> vgl_targets(torch.zeros(2, 1), one[0], one[0], one, one, None, 0.5, 0.0).item()
-    1.0
+    >>> flat({"a": torch.ones(2, 2, 3), "b": torch.zeros(2, 1)}).shape
+    torch.Size([2, 1, 7])
     """
-    steps = u_x.shape[-2]
-    if pi_x is None:
-        direct, back = u_x, gamma * f_x.transpose(-1, -2)
-    else:
-        pi_t = pi_x.transpose(-1, -2)
-        direct = u_x + (pi_t @ u_u[..., None])[..., 0]
-        back = gamma * (f_x + f_u @ pi_x).transpose(-1, -2)
-    mixed = (1 - lam) * g
-    p = g[..., steps, :, None]
-    out = [None] * steps
-    for t in range(steps - 1, -1, -1):
-        target = direct[..., t, :] + (back[..., t, :, :] @ p)[..., 0]
-        out[t] = target
-        p = (lam * target + mixed[..., t, :])[..., None]
-    return torch.stack(out, -2)
+    runs = next(iter(params.values())).shape[0]
+    return torch.cat([w.reshape(runs, 1, -1) for w in params.values()], -1)
 
 
-def rmatvec(a: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """``a' v`` for matrices ``a`` ``(..., n, k)`` and vectors ``v`` ``(..., n)``: a gradient
-    travelling backwards through a Jacobian (row = output).
+def unflat(rows: torch.Tensor, like: Params) -> Params:
+    """Inverse of :func:`flat`: tensors shaped like ``like``.
 
     Examples
     --------
-    >>> rmatvec(torch.tensor([[1.0, 2.0], [3.0, 4.0]]), torch.tensor([1.0, 1.0])).tolist()
-    [4.0, 6.0]
+    >>> p = {"a": torch.arange(6.0).reshape(2, 3), "b": torch.ones(2, 1, 2)}
+    >>> q = unflat(flat(p), p)
+    >>> bool(torch.equal(q["a"], p["a"])), q["b"].shape
+    (True, torch.Size([2, 1, 2]))
     """
-    return (a.transpose(-1, -2) @ v[..., None])[..., 0]
+    out, offset = {}, 0
+    for name, w in like.items():
+        size = math.prod(w.shape[1:])
+        out[name] = rows[:, 0, offset:offset + size].reshape(w.shape).clone()
+        offset += size
+    return out
 
 
-def control_gradient(u_u: torch.Tensor, f_u: torch.Tensor, grad_next: torch.Tensor,
-                     gamma: float) -> torch.Tensor:
-    """``dQ/du = U_u + gamma F_u' G(x_{t+1})``, the actor's descent direction (held).
+# --- one-source helpers -------------------------------------------------------------------------
+def rmatvec(ns: Namespace, rows: Sequence[Any], v: Any) -> Any:
+    """``A' v`` per sample, ``A`` given by its rows (each ``(B, k)``), ``v`` ``(B, n)``: a
+    gradient travelling backwards through a Jacobian (row = output).
 
     Examples
     --------
-    >>> one = torch.ones(1, 1)
-    >>> control_gradient(one[0], one, torch.ones(1), 0.5).item()
-    1.5
+    >>> a = [torch.tensor([[1.0, 2.0]]), torch.tensor([[3.0, 4.0]])]
+    >>> rmatvec(TORCH, a, torch.tensor([[1.0, 1.0]])).tolist()
+    [[4.0, 6.0]]
     """
-    return u_u + gamma * rmatvec(f_u, grad_next)
+    out = rows[0] * ns.cols(v, 0)
+    for i in range(1, len(rows)):
+        out = out + rows[i] * ns.cols(v, i)
+    return out
 
 
-def critic_loss(g: torch.Tensor, target: torch.Tensor, scale: float) -> torch.Tensor:
-    """``1/2 |(G - G') / scale|^2`` averaged over each run's samples, summed over the runs.
-
-    ``g`` and ``target`` are ``(R, ..., n)``; the sum keeps each run's gradient its own.
+def jacobian_rows(ns: Namespace, y: Any, x: Any) -> list[Any]:
+    """``d y / d x`` per sample as its rows (``y`` ``(B, k)`` a function of ``x`` ``(B, n)``, the
+    samples independent): row ``i`` is the gradient of ``y_i``.
 
     Examples
     --------
-    >>> critic_loss(torch.ones(2, 3, 1), torch.zeros(2, 3, 1), 2.0).item()
-    0.25
+    >>> x = torch.tensor([[1.0, 2.0]], dtype=DTYPE, requires_grad=True)
+    >>> [r.tolist() for r in jacobian_rows(TORCH, x * x, x)]
+    [[[2.0, 0.0]], [[0.0, 4.0]]]
     """
-    err = (g - target) / scale
-    return 0.5 * (err * err).sum(-1).reshape(g.shape[0], -1).mean(1).sum()
+    return [ns.gradient(ns.sum_rows(ns.cols(y, i)), x) for i in range(y.shape[-1])]
 
 
-def actor_loss(u: torch.Tensor, dq_du: torch.Tensor) -> torch.Tensor:
-    """``u . dQ/du`` (``dQ/du`` held) averaged over each run's samples, summed over the runs.
-
-    Examples
-    --------
-    >>> actor_loss(torch.ones(2, 3, 1), torch.full((2, 3, 1), 2.0)).item()
-    4.0
-    """
-    return (u * dq_du).sum(-1).reshape(u.shape[0], -1).mean(1).sum()
-
-
-def model_derivatives(task: Any, traj: Any) -> tuple[torch.Tensor, ...]:
-    """``F_x, F_u, U_x, U_u`` at the trajectory's ``(x_t, u_t)``, ``t = 0 .. T-1``.
+def utility_grads(ns: Namespace, task: Any, x: Any, u: Any) -> tuple[Any, Any]:
+    """``(dU/dx, dU/du) = (2 x Q, 2 u R)`` of ``U = x'Qx + u'Ru`` (``Q``, ``R`` symmetric).
 
     Examples
     --------
     >>> from toolbox.vgl import tasks
-    >>> x = torch.zeros(1, 1, 3, 2, dtype=DTYPE)
-    >>> [d.shape[-1] for d in model_derivatives(tasks.make("lq"), Trajectory(x, x[:, :, 1:], {}))]
-    [2, 2, 2, 2]
+    >>> one = torch.ones(1, 2, dtype=DTYPE)
+    >>> [g.tolist() for g in utility_grads(TORCH, tasks.make("lq"), one, one)]
+    [[[2.0, 2.0]], [[2.0, 2.0]]]
     """
-    x_t = traj.x[:, :, :traj.u.shape[2]]
-    return (*task.jacobians(x_t, traj.u), *task.utility_grads(x_t, traj.u))
+    return (ns.matmul(x, ns.const(2 * task.Q.numpy())),
+            ns.matmul(u, ns.const(2 * task.R.numpy())))
 
 
-def input_jacobian(fun: Any, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """``y = fun(x)`` ``(R, B, k)`` and ``dy/dx`` ``(R, B, k, n)`` by autograd, per sample.
-
-    ``fun`` must treat the samples independently (a network given per-sample states does).
+def sum_all(ns: Namespace, x: Any) -> Any:
+    """The sum of every entry of ``x`` ``(B, k)``, a per-run scalar ``(1, 1)``.
 
     Examples
     --------
-    >>> w = torch.tensor([[[1.0], [3.0]]], dtype=DTYPE)
-    >>> input_jacobian(lambda x: torch.bmm(x, w), torch.zeros(1, 4, 2, dtype=DTYPE))[1][0, 0]
-    tensor([[1., 3.]], dtype=torch.float64)
+    >>> sum_all(TORCH, torch.ones(2, 3, 4)).shape
+    torch.Size([2, 1, 1])
     """
-    with torch.enable_grad():
-        xg = x.detach().requires_grad_(True)
-        y = fun(xg)
-        rows = [torch.autograd.grad(y[..., i].sum(), xg, retain_graph=i < y.shape[-1] - 1)[0]
-                for i in range(y.shape[-1])]
-    return y.detach(), torch.stack(rows, -2)
+    return ns.sum_rows(ns.sum(x))
 
 
-def gradient_step(params: Params, loss: torch.Tensor, rate: torch.Tensor) -> None:
-    """In place ``w -= rate[run] * d loss / d w`` for every weight (``rate`` ``(R,)``; a run with
-    rate 0 is frozen and untouched even when its gradient is not finite).
-
-    ``loss`` sums independent per-run terms, so each run's gradient is its own.
+class EagerPlant:
+    """A task as the eager learners see it: the plant steps (:meth:`advance`), the model
+    (:meth:`model`) and its Jacobians from the task itself (autograd of its torch equations,
+    closed forms, or MuJoCo finite differences), on torch tensors ``(R, B, n)``.
 
     Examples
     --------
-    >>> p = {"W": torch.ones(2, 1, dtype=DTYPE, requires_grad=True)}
-    >>> gradient_step(p, (p["W"] ** 2).sum(), torch.tensor([0.25, 0.0], dtype=DTYPE))
-    >>> p["W"].squeeze(1).tolist()
-    [0.5, 1.0]
+    >>> from toolbox.vgl import tasks
+    >>> z = torch.zeros(1, 1, 2, dtype=DTYPE)
+    >>> len(EagerPlant(tasks.make("lq")).jacobians(TORCH, z, z)[0])
+    2
     """
-    names = list(params)
-    grads = torch.autograd.grad(loss, [params[k] for k in names], allow_unused=True)
-    with torch.no_grad():
-        for name, grad in zip(names, grads, strict=True):
-            if grad is not None:
-                w = params[name]
-                r = rate.view(-1, *([1] * (w.dim() - 1)))
-                w.sub_(torch.where(r > 0, r * grad, 0.0))  # a frozen run's NaN stays out
+
+    def __init__(self, task: Any) -> None:
+        self.task = task
+
+    def advance(self, ns: Namespace, x: Any, u: Any, disturbance: Any) -> Any:
+        """The true plant's next state (the task's own disturbance)."""
+        return self.task.advance(x.detach(), u.detach())
+
+    def model(self, ns: Namespace, x: Any, u: Any) -> Any:
+        """The learner's model ``f(x, u)``."""
+        return self.task.step(x, u)
+
+    def jacobians(self, ns: Namespace, x: Any, u: Any) -> tuple[list, list]:
+        """The rows of ``F_x`` and ``F_u`` at ``(x, u)`` (held: no gradient through them)."""
+        fx, fu = self.task.jacobians(x.detach(), u.detach())
+        return [fx[..., i, :] for i in range(fx.shape[-2])], [fu[..., i, :]
+                                                              for i in range(fu.shape[-2])]
+
+    def input_matrix(self, ns: Namespace, x: Any) -> list:
+        """The rows of ``g(x) = df/du`` at ``(x, 0)``."""
+        g = self.task.input_matrix(x.detach())
+        return [g[..., i, :] for i in range(g.shape[-2])]
+
+    def held(self, fn: Callable, *args: Any) -> tuple:
+        """``fn(ns, plant, *args)`` on fresh leaves (what it differentiates treats its inputs as
+        held); the outputs detached."""
+        out = fn(TORCH, self, *[_leaf(a) for a in args])
+        return tuple(o.detach() for o in out)
+
+
+def _leaf(value: Any) -> Any:
+    if isinstance(value, torch.Tensor) and value.is_floating_point():
+        return value.detach().requires_grad_(True)
+    return value
+
+
+class EagerRunner:
+    """Runs a learner's program eagerly on torch tensors with a leading run axis.
+
+    A fold calls its step function once per step (each call's inputs fresh autograd leaves, so
+    what a step differentiates is its own inputs: the carry from the previous step is held, as in
+    CasADi's ``mapaccum``); sequences are Python lists of per-step tensors.
+
+    Examples
+    --------
+    >>> run = EagerRunner(None)
+    >>> carry, (seen,) = run.fold(lambda ns, plant, c, x: (c + x, c), (torch.zeros(1, 1),),
+    ...                           (run.sequence([[[1.0]], [[2.0]]]),), (), 2)
+    >>> carry[0].item(), [s.item() for s in seen]
+    (3.0, [0.0, 1.0])
+    """
+
+    ns = TORCH
+
+    def __init__(self, plant: Any) -> None:
+        self.plant = plant
+
+    def call(self, fn: Callable, *args: Any) -> tuple:
+        """``fn(ns, plant, *args)`` once; the outputs detached."""
+        with torch.enable_grad():
+            out = fn(TORCH, self.plant, *[_leaf(a) for a in args])
+        return tuple(o.detach() for o in out)
+
+    def fold(self, fn: Callable, carry: tuple, steps: tuple, consts: tuple, n: int,
+             reverse: bool = False) -> tuple[tuple, tuple]:
+        """``n`` steps of ``fn(ns, plant, *carry, *step_inputs, *consts) -> (*carry, *outputs)``
+        (from the last step back with ``reverse``); the final carry and the per-step outputs."""
+        outs: list = [None] * n
+        for t in (range(n - 1, -1, -1) if reverse else range(n)):
+            res = self.call(fn, *carry, *[s[t] for s in steps], *consts)
+            carry, outs[t] = res[:len(carry)], res[len(carry):]
+        return tuple(carry), tuple(list(col) for col in zip(*outs, strict=True))
+
+    def zeros(self, like: Any, n: int) -> Any:
+        """Zeros ``(B, n)`` with the leading shape of ``like``."""
+        return torch.zeros(*like.shape[:-1], n, dtype=DTYPE)
+
+    def sequence(self, values: Sequence[Any]) -> list:
+        """A per-step input of constants (each a ``(r, c)`` array)."""
+        return [torch.as_tensor(np.asarray(v, dtype=float), dtype=DTYPE) for v in values]
 
 
 @dataclass
@@ -282,43 +339,15 @@ class IterationLog:
     gradient: torch.Tensor
 
 
-def check_config(config: Any) -> None:
-    """Check the fields every config shares by name: ``gamma``, ``lam``, ``lr_*``, sizes, ``net``.
-
-    Examples
-    --------
-    >>> from toolbox.vgl.vgl import VGLConfig
-    >>> check_config(VGLConfig(lam=1.5))
-    Traceback (most recent call last):
-    ...
-    ValueError: lam=1.5 is not allowed; allowed: a number in [0, 1]
-    """
-    for f in dataclasses.fields(config):
-        value = getattr(config, f.name)
-        if f.name == "gamma":
-            check_fraction(f.name, value, low_open=True)
-        elif f.name == "lam":
-            check_fraction(f.name, value)
-        elif f.name.startswith("lr_"):
-            check_positive(f.name, value)
-        elif f.name in ("horizon", "batch", "n_steps"):
-            check_positive(f.name, value, integer=True)
-        elif f.name in ("solve_iterations",):
-            check_positive(f.name, value, integer=True, zero=True)
-        elif f.name in ("input_scale", "gradient_scale") and value is not None:
-            check_positive(f.name, value)
-    if config.net not in NETS:
-        raise ValueError(f"net={config.net!r} is not known; allowed: {', '.join(NETS)}")
-    if not isinstance(config.net_options, dict):
-        raise TypeError(f"net_options={config.net_options!r} is not allowed; allowed: a dict")
-
-
 class Agent:
-    """Base of the batched value-gradient agents.
+    """The template of the batched value-gradient learners.
 
-    Subclasses set ``self.nets`` (name -> approximator), ``self.params`` (name -> weights) and
-    implement :meth:`act` (the control, advancing recurrent states) and :meth:`learn` (one
-    iteration's weight update from a :class:`Trajectory`).
+    A learner names its networks (:meth:`_setup`: name -> output size), gives the control
+    (:meth:`control`) and one step of its learning (:meth:`learn_step`), written against ``ns``;
+    this class runs the rest: the rollout (:meth:`rollout_step`), the program of a trajectory
+    learner (:meth:`program`: the rollout, then the targets backwards from ``x_T`` with the weight
+    gradients summed, then a gradient step on every learning network), the runners, the weights,
+    divergence. An online learner (NSVGL) overrides :meth:`program`.
 
     The critic's output is scaled: ``G(x) = gradient_scale * net(x / input_scale)``; a bounded
     actor is ``u = u_max tanh(net(x / input_scale))``.
@@ -329,6 +358,8 @@ class Agent:
     config: Any
     task: Any
     runs: int
+    #: learning rate (config field) of each learning network
+    rates: ClassVar[dict[str, str]] = {}
 
     def _setup(self, config: Any, task: Any, runs: int, seed: int, names: dict[str, int]) -> None:
         check_config(config)
@@ -342,38 +373,53 @@ class Agent:
             net = make_network(config.net, runs, task.n, n_out, gen, config.net_options)
             self.nets[name] = net
             self.params[name] = {k: v.requires_grad_(True) for k, v in net.init_params().items()}
+        self.names = list(names)
         self.initial = self.state_dict()
         self.active = torch.ones(runs, dtype=torch.bool)
         self.diverged_at = torch.full((runs,), -1, dtype=torch.long)
         self.iterations_done = 0
+        self.engine = "torch" if engine_casadi.unsupported(self) else "casadi"
+        self._compiled: Any = None
 
-    # --- networks -----------------------------------------------------------------------------
-    def critic_output(self, name: str, x: torch.Tensor,
-                      state: torch.Tensor | None = None) -> tuple[torch.Tensor, Any]:
-        """``G = gradient_scale * net(x / input_scale)`` of critic ``name``, and its next state.
+    # --- networks, written once ---------------------------------------------------------------
+    def state_size(self, name: str) -> int:
+        """Width of network ``name``'s recurrent state (1, unused, if it has none).
+
+        Examples
+        --------
+        >>> from toolbox.vgl import make_agent, tasks
+        >>> make_agent("vgl", tasks.make("lq"), net="tsrnf").state_size("critic")
+        6
+        """
+        net = self.nets[name]
+        return net.n_state if net.recurrent else 1
+
+    def critic_out(self, ns: Namespace, name: str, w: Any, x: Any, state: Any) -> tuple[Any, Any]:
+        """``G = gradient_scale * net(x / input_scale)`` of critic ``name`` and its next state.
 
         Examples
         --------
         >>> from toolbox.vgl import make_agent, tasks
         >>> agent = make_agent("dhp", tasks.make("lq"), runs=2, seed=0)
-        >>> agent.critic_output("critic", torch.zeros(2, 3, 2, dtype=DTYPE))[0].shape
+        >>> w = flat(agent.params["critic"])
+        >>> agent.critic_out(TORCH, "critic", w, torch.zeros(2, 3, 2, dtype=DTYPE), None)[0].shape
         torch.Size([2, 3, 2])
         """
-        y, nxt = self.nets[name].forward(self.params[name], x / self.input_scale, state)
-        return self.gradient_scale * y, nxt
+        y, nxt = self.nets[name].apply(ns, w, x / self.input_scale, state)
+        return self.gradient_scale * y, (state if nxt is None else nxt)
 
-    def squash(self, y: torch.Tensor) -> torch.Tensor:
+    def squash(self, ns: Namespace, y: Any) -> Any:
         """The actor's output map: ``u_max tanh(y)`` for a bounded plant, else ``y``.
 
         Examples
         --------
         >>> from toolbox.vgl import make_agent, tasks
         >>> agent = make_agent("vgl", tasks.make("diffdrive"), runs=1, seed=0)
-        >>> agent.squash(torch.tensor([100.0])).item()
+        >>> agent.squash(TORCH, torch.tensor([100.0])).item()
         20.0
         """
         u_max = self.task.u_max
-        return y if u_max is None else u_max * torch.tanh(y)
+        return y if u_max is None else u_max * ns.tanh(y)
 
     @property
     def lam(self) -> float:
@@ -387,57 +433,166 @@ class Agent:
         """
         return float(getattr(self.config, "lam", 0.0))
 
-    def critic_along(self, name: str, traj: Trajectory) -> torch.Tensor:
-        """Critic ``name``'s outputs at ``x_0 .. x_T`` of ``traj``, ``(R, B, T + 1, n)``.
+    # --- the learner's hooks ------------------------------------------------------------------
+    def control(self, ns: Namespace, plant: Any, w: dict[str, Any], x: Any,
+                states: States) -> tuple[Any, States]:
+        """The control ``(B, m)`` at ``x`` and every network's next state."""  # pragma: no cover
+        raise NotImplementedError
+
+    def learn_step(self, ns: Namespace, plant: Any, *args: Any) -> tuple:
+        """One step of the backward pass of :meth:`program`."""  # pragma: no cover
+        raise NotImplementedError
+
+    # --- the program --------------------------------------------------------------------------
+    def rollout_step(self, ns: Namespace, plant: Any, x: Any, *args: Any) -> tuple:
+        """``(x, *states, *weights, disturbance) -> (x_next, *next states, x, u, *states)``: one
+        step of the plant under :meth:`control` (states and weights in :attr:`names` order)."""
+        k = len(self.names)
+        states = dict(zip(self.names, args[:k], strict=True))
+        w = dict(zip(self.names, args[k:2 * k], strict=True))
+        u, nxt = self.control(ns, plant, w, x, states)
+        x_next = plant.advance(ns, x, u, args[2 * k])
+        return (x_next, *[nxt[n] for n in self.names], x, u, *[states[n] for n in self.names])
+
+    def rollout_fold(self, run: Any, w: dict[str, Any], x0: Any, disturbance: Any,
+                     steps: int) -> tuple[tuple, tuple]:
+        """The rollout of ``steps`` steps from ``x0`` (every network state zero at the start):
+        ``((x_T, *states_T), (x_t, u_t, *states_t sequences))``."""
+        states = tuple(run.zeros(x0, self.state_size(n)) for n in self.names)
+        return run.fold(self.rollout_step, (x0, *states), (),
+                        (*[w[n] for n in self.names], disturbance), steps)
+
+    def program(self, run: Any, w: dict[str, Any], x0: Any, disturbance: Any) -> dict[str, Any]:
+        """One learning iteration of a trajectory learner, for a runner ``run``.
+
+        The rollout of ``config.horizon`` steps; the bootstrap ``G(x_T)``; the backward fold of
+        :meth:`learn_step` from ``t = T - 1`` to 0, carrying the trace ``p_t`` and ``G_t`` and
+        summing the weight gradients and the critic outputs; a gradient step on each network of
+        :attr:`rates`. Returns ``weights`` (new flat rows), ``x`` and ``x_last`` (the states),
+        ``u``, ``gradient`` (the mean critic output).
+        """
+        steps = self.config.horizon
+        rollout = self.rollout_fold(run, w, x0, disturbance, steps)
+        carry = self.backward(run, w, rollout, steps)
+        new = {n: w[n] - getattr(self.config, self.rates[n]) * g
+               for n, g in zip(self.rates, carry[2:-1], strict=True)}
+        return {"weights": {**w, **new}, "x": rollout[1][0], "x_last": rollout[0][0],
+                "u": rollout[1][1], "gradient": carry[-1] / (x0.shape[-2] * steps)}
+
+    def backward(self, run: Any, w: dict[str, Any], rollout: tuple[tuple, tuple],
+                 steps: int) -> tuple:
+        """The backward fold of :meth:`learn_step` over a rollout of ``steps`` steps
+        (:meth:`rollout_fold`), from ``G(x_T)``: the final carry ``(p_0, G_0, *weight gradient
+        sums, critic output sum)``."""
+        (x_last, *s_last), (xs, us, *s_seq) = rollout
+        ws = [w[n] for n in self.names]
+        g_last, = run.call(self.bootstrap, x_last, *s_last, *ws)
+        carry = (g_last, g_last, *[run.zeros(w[n], w[n].shape[-1]) for n in self.rates],
+                 run.zeros(w[self.names[0]], self.task.n))
+        return run.fold(self.learn_step, carry, (xs, us, *s_seq), tuple(ws), steps,
+                        reverse=True)[0]
+
+    def bootstrap(self, ns: Namespace, plant: Any, x: Any, *args: Any) -> tuple:
+        """``G(x_T)`` of the critic that the backward pass starts from."""
+        k = len(self.names)
+        states = dict(zip(self.names, args[:k], strict=True))
+        w = dict(zip(self.names, args[k:], strict=True))
+        return (self.critic_out(ns, "critic", w["critic"], x, states["critic"])[0],)
+
+    # --- running it ---------------------------------------------------------------------------
+    def weights(self) -> dict[str, torch.Tensor]:
+        """Every network's weights as flat rows ``(R, 1, P)`` (detached).
 
         Examples
         --------
         >>> from toolbox.vgl import make_agent, tasks
-        >>> task = tasks.make("lq")
-        >>> agent = make_agent("dhp", task, runs=2, seed=0)
-        >>> agent.critic_along("critic", agent.rollout(task.reset(2, 3, torch.Generator()), 4)).shape
-        torch.Size([2, 3, 5, 2])
+        >>> make_agent("vgl", tasks.make("lq"), runs=2, net="linear").weights()["actor"].shape
+        torch.Size([2, 1, 4])
         """
-        steps = traj.x.shape[2]
-        g = self.critic_output(name, *self.flat(name, traj, steps))[0]
-        return g.reshape(self.runs, traj.x.shape[1], steps, self.task.n)
+        return {n: flat(self.params[n]).detach() for n in self.names}
 
-    def initial_states(self, batch: int) -> States:
-        """Every network's recurrent state before a trajectory (``None``: not recurrent).
+    def disturbance(self) -> torch.Tensor:
+        """Each run's plant disturbance ``(R, 1, m)`` (zeros where the task has none)."""
+        d = getattr(self.task, "disturbance", None)
+        return torch.zeros(self.runs, 1, self.task.m, dtype=DTYPE) if d is None \
+            else d.reshape(self.runs, 1, self.task.m)
+
+    def compile(self, parallelization: str = "serial", threads: int = 1) -> float:
+        """Build the compiled program now (runs mapped ``parallelization``, ``"serial"`` or
+        ``"thread"`` with ``threads``) and train on it; returns the seconds the build took.
 
         Examples
         --------
         >>> from toolbox.vgl import make_agent, tasks
-        >>> make_agent("dhp", tasks.make("lq"), runs=1, seed=0).initial_states(2)
-        {'critic': None, 'actor': None}
+        >>> agent = make_agent("vgl", tasks.make("lq"), runs=2, horizon=5)
+        >>> agent.compile() > 0, agent.engine
+        (True, 'casadi')
         """
-        return {name: net.initial_state(batch) for name, net in self.nets.items()}
-
-    def act(self, x: torch.Tensor, states: States) -> tuple[torch.Tensor, States]:
-        """The control ``(R, B, m)`` at ``x`` and the networks' next states."""  # pragma: no cover
-        raise NotImplementedError
-
-    def learn(self, traj: Trajectory, rate: torch.Tensor) -> torch.Tensor:
-        """One iteration's update; returns the mean critic output ``(R, n)``."""  # pragma: no cover
-        raise NotImplementedError
+        set_engine(self, "casadi")
+        self._compiled = engine_casadi.compile_program(self, parallelization, threads)
+        return self._compiled.build_s
 
     def iteration(self, x0: torch.Tensor, rate: torch.Tensor) -> IterationLog:
-        """One learning iteration: a rollout of ``config.horizon`` steps, then :meth:`learn`.
+        """One learning iteration of every run on :attr:`engine` (``"casadi"``: the compiled
+        program, built at the first call; ``"torch"``: eagerly); runs with ``rate`` 0 keep their
+        weights.
 
         Examples
         --------
         >>> from toolbox.vgl import make_agent, tasks
         >>> task = tasks.make("lq")
-        >>> agent = make_agent("dhp", task, runs=2, seed=0)
+        >>> agent = make_agent("dhp", task, runs=2, seed=0, horizon=5)
         >>> agent.iteration(task.reset(2, 1, torch.Generator()), torch.ones(2)).gradient.shape
         torch.Size([2, 2])
         """
-        traj = self.rollout(x0, self.config.horizon)
-        return IterationLog(traj, self.learn(traj, rate))
+        if self.engine == "casadi":
+            if self._compiled is None:
+                self._compiled = engine_casadi.compile_program(self)
+            out = self._compiled(self.weights(), x0, self.disturbance())
+        else:
+            run = EagerRunner(EagerPlant(self.task))
+            res = self.program(run, self.weights(), x0, self.disturbance())
+            out = {"weights": res["weights"], "x": torch.stack(res["x"] + [res["x_last"]], 2),
+                   "u": torch.stack(res["u"], 2), "gradient": res["gradient"][:, 0]}
+        keep = rate <= 0
+        with torch.no_grad():
+            for name in self.names:
+                new = unflat(out["weights"][name], self.params[name])
+                for key, w in self.params[name].items():
+                    w.copy_(torch.where(keep.view(-1, *([1] * (w.dim() - 1))), w, new[key]))
+        return IterationLog(Trajectory(out["x"], out["u"], {}), out["gradient"])
 
-    # --- rollouts -----------------------------------------------------------------------------
+    def initial_states(self, batch: int) -> States:
+        """Every network's state before a trajectory: zeros ``(R, batch, k)``.
+
+        Examples
+        --------
+        >>> from toolbox.vgl import make_agent, tasks
+        >>> make_agent("dhp", tasks.make("lq"), runs=1, seed=0).initial_states(2)["critic"].shape
+        torch.Size([1, 2, 1])
+        """
+        return {n: torch.zeros(self.runs, batch, self.state_size(n), dtype=DTYPE)
+                for n in self.names}
+
+    def act(self, x: torch.Tensor, states: States) -> tuple[torch.Tensor, States]:
+        """The control ``(R, B, m)`` at ``x`` (eager torch) and the networks' next states.
+
+        Examples
+        --------
+        >>> from toolbox.vgl import make_agent, tasks
+        >>> agent = make_agent("nsvgl", tasks.make("diffdrive"), runs=2)
+        >>> agent.act(torch.zeros(2, 1, 2, dtype=DTYPE), agent.initial_states(1))[0].shape
+        torch.Size([2, 1, 2])
+        """
+        w = self.weights()
+        with torch.enable_grad():
+            u, nxt = self.control(TORCH, EagerPlant(self.task), w, _leaf(x),
+                                  {n: states[n] for n in self.names})
+        return u.detach(), {n: v.detach() for n, v in nxt.items()}
+
     def rollout(self, x0: torch.Tensor, steps: int) -> Trajectory:
-        """Run the current controller on the plant for ``steps`` steps from ``x0`` (no learning).
+        """Run the current controller on the plant for ``steps`` steps from ``x0`` (no learning,
+        eager torch).
 
         Examples
         --------
@@ -447,36 +602,12 @@ class Agent:
         >>> agent.rollout(task.reset(2, 3, torch.Generator()), 5).u.shape
         torch.Size([2, 3, 5, 2])
         """
-        states = self.initial_states(x0.shape[1])
-        xs, us = [x0], []
-        kept: dict[str, list] = {k: [v] for k, v in states.items() if v is not None}
-        with torch.no_grad():
-            for _ in range(steps):
-                u, states = self.act(xs[-1], states)
-                us.append(u)
-                xs.append(self.task.advance(xs[-1], u))
-                for k, seq in kept.items():
-                    seq.append(states[k])
-        stacked = {k: (torch.stack(kept[k], 2) if k in kept else None) for k in states}
-        return Trajectory(torch.stack(xs, 2), torch.stack(us, 2), stacked)
-
-    def flat(self, name: str, traj: Trajectory, upto: int) -> tuple[torch.Tensor, Any]:
-        """Inputs ``x_0 .. x_{upto-1}`` and network ``name``'s states, as ``(R, B*upto, .)``.
-
-        Examples
-        --------
-        >>> from toolbox.vgl import make_agent, tasks
-        >>> task = tasks.make("lq")
-        >>> agent = make_agent("dhp", task, runs=2, seed=0)
-        >>> traj = agent.rollout(task.reset(2, 3, torch.Generator()), 4)
-        >>> agent.flat("critic", traj, 5)[0].shape
-        torch.Size([2, 15, 2])
-        """
-        x = traj.x[:, :, :upto].reshape(self.runs, -1, self.task.n)
-        s = traj.states.get(name)
-        if s is not None:
-            s = s[:, :, :upto].reshape(self.runs, -1, s.shape[-1])
-        return x, s
+        run = EagerRunner(EagerPlant(self.task))
+        (x_last, *_), (xs, us, *s_seq) = self.rollout_fold(run, self.weights(), x0,
+                                                          self.disturbance(), steps)
+        states = {n: (torch.stack(seq, 2) if self.nets[n].recurrent else None)
+                  for n, seq in zip(self.names, s_seq, strict=True)}
+        return Trajectory(torch.stack(xs + [x_last], 2), torch.stack(us, 2), states)
 
     # --- faults -------------------------------------------------------------------------------
     def healthy(self) -> torch.Tensor:
@@ -547,6 +678,8 @@ class Agent:
                 weights[key] = new.detach().to(DTYPE).clone().requires_grad_(True)
 
 
+
+
 class ActorCritic(Agent):
     """Base of the agents with an actor network ``"actor"`` beside their critics.
 
@@ -554,35 +687,60 @@ class ActorCritic(Agent):
     is stepped along with it so its state follows the trajectory.
     """
 
-    def actor_output(self, x: torch.Tensor, state: torch.Tensor | None) -> tuple[torch.Tensor, Any]:
+    def actor_out(self, ns: Namespace, w: Any, x: Any, state: Any) -> tuple[Any, Any]:
         """``u = squash(actor(x / input_scale))`` and the actor's next state.
 
         Examples
         --------
         >>> from toolbox.vgl import make_agent, tasks
         >>> agent = make_agent("vgl", tasks.make("diffdrive"), runs=2)
-        >>> agent.actor_output(torch.zeros(2, 1, 2, dtype=DTYPE), None)[0].shape
+        >>> w = agent.weights()["actor"]
+        >>> agent.actor_out(TORCH, w, torch.zeros(2, 1, 2, dtype=DTYPE), None)[0].shape
         torch.Size([2, 1, 2])
         """
-        y, nxt = self.nets["actor"].forward(self.params["actor"], x / self.input_scale, state)
-        return self.squash(y), nxt
+        y, nxt = self.nets["actor"].apply(ns, w, x / self.input_scale, state)
+        return self.squash(ns, y), (state if nxt is None else nxt)
 
-    def act(self, x: torch.Tensor, states: States) -> tuple[torch.Tensor, States]:
-        """The actor's control; advances the actor's and every recurrent critic's state.
-
-        Examples
-        --------
-        >>> from toolbox.vgl import make_agent, tasks
-        >>> agent = make_agent("nsvgl", tasks.make("diffdrive"), runs=2)
-        >>> agent.act(torch.zeros(2, 1, 2, dtype=DTYPE), agent.initial_states(1))[0].shape
-        torch.Size([2, 1, 2])
-        """
-        u, actor_state = self.actor_output(x, states["actor"])
+    def control(self, ns: Namespace, plant: Any, w: dict[str, Any], x: Any,
+                states: States) -> tuple[Any, States]:
+        """The actor's control; advances the actor's and every recurrent critic's state."""
+        u, actor_state = self.actor_out(ns, w["actor"], x, states["actor"])
         new = dict(states, actor=actor_state)
         for name, net in self.nets.items():
             if name != "actor" and net.recurrent:
-                new[name] = self.critic_output(name, x, states[name])[1]
+                new[name] = self.critic_out(ns, name, w[name], x, states[name])[1]
         return u, new
+
+
+def check_config(config: Any) -> None:
+    """Check the fields every config shares by name: ``gamma``, ``lam``, ``lr_*``, sizes, ``net``.
+
+    Examples
+    --------
+    >>> from toolbox.vgl.vgl import VGLConfig
+    >>> check_config(VGLConfig(lam=1.5))
+    Traceback (most recent call last):
+    ...
+    ValueError: lam=1.5 is not allowed; allowed: a number in [0, 1]
+    """
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if f.name == "gamma":
+            check_fraction(f.name, value, low_open=True)
+        elif f.name == "lam":
+            check_fraction(f.name, value)
+        elif f.name.startswith("lr_"):
+            check_positive(f.name, value)
+        elif f.name in ("horizon", "batch", "n_steps"):
+            check_positive(f.name, value, integer=True)
+        elif f.name in ("solve_iterations",):
+            check_positive(f.name, value, integer=True, zero=True)
+        elif f.name in ("input_scale", "gradient_scale") and value is not None:
+            check_positive(f.name, value)
+    if config.net not in NETS:
+        raise ValueError(f"net={config.net!r} is not known; allowed: {', '.join(NETS)}")
+    if not isinstance(config.net_options, dict):
+        raise TypeError(f"net_options={config.net_options!r} is not allowed; allowed: a dict")
 
 
 @dataclass
@@ -652,24 +810,53 @@ def _numpy(traj: Trajectory) -> dict[str, np.ndarray]:
     return {"x": traj.x.detach().numpy().copy(), "u": traj.u.detach().numpy().copy()}
 
 
-def train(agent: Agent, iterations: int, *, seed: int = 0, show: bool | None = None) -> TrainResult:
-    """Train all runs of ``agent`` together for ``iterations`` iterations (one trajectory of
-    ``config.horizon`` steps each), detecting divergence per run.
-
-    A run whose weights become non-finite or exceed :data:`EXPLODED`, or whose trajectory's mean
-    squared error is non-finite or exceeds :data:`MSE_EXPLODED`, is retired (see
-    :meth:`Agent.retire`): counted, reported in ``diverged_at``, its later curve ``NaN``; the
-    other runs go on unaffected.
+def set_engine(agent: Agent, engine: str | None) -> None:
+    """Train ``agent`` on ``engine`` from now on (``None``: keep its own, the fast path where
+    it applies); refuse an unknown engine or the compiled one where it does not apply.
 
     Examples
     --------
     >>> from toolbox.vgl import make_agent, tasks
-    >>> agent = make_agent("dhp", tasks.make("lq"), runs=3, seed=0)
+    >>> agent = make_agent("nsvgl", tasks.make("diffdrive"))
+    >>> agent.engine
+    'casadi'
+    >>> set_engine(agent, "jax")
+    Traceback (most recent call last):
+    ...
+    ValueError: engine='jax' is not known; allowed: casadi, torch
+    """
+    if engine is None:
+        return
+    if engine not in ENGINES:
+        raise ValueError(f"engine={engine!r} is not known; allowed: {', '.join(ENGINES)}")
+    reason = engine_casadi.unsupported(agent) if engine == "casadi" else None
+    if reason is not None:
+        raise ValueError(f"engine='casadi' does not apply: {reason}; allowed: engine='torch'")
+    agent.engine = engine
+
+
+def train(agent: Agent, iterations: int, *, seed: int = 0, show: bool | None = None,
+          engine: str | None = None) -> TrainResult:
+    """Train all runs of ``agent`` together for ``iterations`` iterations (one trajectory of
+    ``config.horizon`` steps each), detecting divergence per run.
+
+    ``engine`` (:func:`set_engine`): ``"casadi"`` (the default wherever the plant can be
+    traced: the compiled program, built at the first iteration and kept by the agent) or
+    ``"torch"`` (the same program, eagerly). A run whose weights become non-finite or exceed
+    :data:`EXPLODED`, or whose trajectory's mean squared error is non-finite or exceeds
+    :data:`MSE_EXPLODED`, is retired (see :meth:`Agent.retire`): counted, reported in
+    ``diverged_at``, its later curve ``NaN``; the other runs go on unaffected.
+
+    Examples
+    --------
+    >>> from toolbox.vgl import make_agent, tasks
+    >>> agent = make_agent("dhp", tasks.make("lq"), runs=3, seed=0, horizon=10)
     >>> res = train(agent, 4, seed=0)
     >>> res.mse.shape, res.summary()["diverged"]
     ((3, 4), 0)
     """
     check_positive("iterations", iterations, integer=True)
+    set_engine(agent, engine)
     config, task = agent.config, agent.task
     gen = torch.Generator().manual_seed(int(seed) + 7919)
     mse = np.full((agent.runs, iterations), np.nan)
@@ -677,8 +864,9 @@ def train(agent: Agent, iterations: int, *, seed: int = 0, show: bool | None = N
     first = last = None
     start = time.perf_counter()
     base = agent.iterations_done
-    for it in progress(range(iterations), desc=f"{type(agent).__name__}", total=iterations,
-                       unit="iteration", enabled=show):
+    label = f"{type(agent).__name__} ({agent.engine})"
+    for it in progress(range(iterations), desc=label, total=iterations, unit="iteration",
+                       enabled=show):
         x0 = task.reset(agent.runs, config.batch, gen)
         rate = agent.active.to(DTYPE)
         log = agent.iteration(x0, rate)

@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from toolbox.base import DTYPE
+from toolbox.models import diffdrive
 from toolbox.sim.loading import load_model
 from toolbox.vgl.robot_task import RobotTracking
 
@@ -41,6 +42,8 @@ class MJCFRobotTracking(RobotTracking):
 
     name = "mjcf:diffdrive"
     differentiable = False
+    traceable = False
+    untraceable = "its plant steps MuJoCo"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -49,9 +52,7 @@ class MJCFRobotTracking(RobotTracking):
         nominal = load_model("diffdrive", F_v=self.p.F_v, F_d=self.p.F_d)
         self._substeps = round(self.p.dt / nominal.opt.timestep)
         self._settled = self._settle(nominal)
-        from toolbox.vgl.references import _holding_torque
-
-        self.u_ss = _holding_torque(self, self._ref_numpy, None, np.zeros(2))
+        self.u_ss = diffdrive.holding_torque(self.ref.numpy(), np.zeros(2), self.p)
         self.f_x, self.f_u = self._finite_differences(nominal)
 
     def _settle(self, model: mujoco.MjModel) -> mujoco.MjData:
@@ -88,7 +89,7 @@ class MJCFRobotTracking(RobotTracking):
         mujoco.mj_forward(model, data)
         u = self.u_ss
         for _ in range(200):
-            e = torch.from_numpy(self._velocity(data) - self._ref_numpy).reshape(1, 1, 2)
+            e = torch.from_numpy(self._velocity(data) - self.ref.numpy()).reshape(1, 1, 2)
             u = law(e).numpy()[0, 0]
             self._period(model, data, u)
         return data, u
@@ -151,7 +152,7 @@ class MJCFRobotTracking(RobotTracking):
         True
         """
         uu = u.detach().numpy()
-        out = np.array([[self._period(self._models[r], d, uu[r, b]) - self._ref_numpy
+        out = np.array([[self._period(self._models[r], d, uu[r, b]) - self.ref.numpy()
                          for b, d in enumerate(row)] for r, row in enumerate(self._datas)])
         return torch.from_numpy(out)
 

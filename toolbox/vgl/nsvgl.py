@@ -25,22 +25,12 @@ Examples
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from functools import partial
+from typing import Any, ClassVar
 
-import torch
-
-from toolbox.vgl.common import (
-    ActorCritic,
-    IterationLog,
-    Trajectory,
-    actor_loss,
-    control_gradient,
-    critic_loss,
-    gradient_step,
-    input_jacobian,
-    rmatvec,
-)
+from toolbox.vgl.common import ActorCritic, jacobian_rows, rmatvec, sum_all, utility_grads
 from toolbox.vgl.vgl import VGLConfig
+from toolbox.xp import Namespace
 
 
 @dataclass(frozen=True)
@@ -60,18 +50,11 @@ class NSVGLConfig(VGLConfig):
     n_steps: int = 10
 
 
-@dataclass
-class _Entry:
-    x: torch.Tensor
-    state: torch.Tensor | None
-    d: torch.Tensor
-    m: torch.Tensor
-
-
 class NSVGL(ActorCritic):
     """``R`` independent NSVGL(lambda) learners (critics ``critic0``, ``critic_lambda``, actor).
 
-    The control and the actor's output are :class:`~toolbox.vgl.common.ActorCritic`'s.
+    The control and the actor's output are :class:`~toolbox.vgl.common.ActorCritic`'s. The
+    window is one array per run, ``n_steps`` slots of one :meth:`entry` each (the newest last).
 
     Examples
     --------
@@ -80,109 +63,138 @@ class NSVGL(ActorCritic):
     ['actor', 'critic0', 'critic_lambda']
     """
 
+    rates: ClassVar[dict[str, str]] = {"critic0": "lr_critic", "critic_lambda": "lr_critic", "actor": "lr_actor"}
+
     def __init__(self, config: Any, task: Any, runs: int = 1, seed: int = 0) -> None:
         self._setup(config, task, runs, seed,
                     {"critic0": task.n, "critic_lambda": task.n, "actor": task.m})
 
-    def transition(self, x: torch.Tensor, u: torch.Tensor, actor_state: Any,
-                   critic_state: Any) -> tuple[Any, torch.Tensor, torch.Tensor, torch.Tensor]:
-        """What a step contributes: the window entry (``D_t = U_x + A_x' U_u``, the closed-loop
-        Jacobian ``M_t = F_x + F_u A_x``), ``U_u`` and ``F_u``.
+    # --- a window entry: (x, Gl's state, D, M) -----------------------------------------------
+    @property
+    def entry_width(self) -> int:
+        """Columns of one window entry: ``x``, ``critic_lambda``'s state, ``D``, ``M``'s rows.
 
         Examples
         --------
         >>> from toolbox.vgl import tasks
-        >>> agent = NSVGL(NSVGLConfig(net="linear"), tasks.make("lq"), runs=1)
-        >>> z = torch.zeros(1, 1, 2, dtype=torch.float64)
-        >>> agent.transition(z, z, None, None)[0].m.shape
-        torch.Size([1, 1, 2, 2])
+        >>> NSVGL(NSVGLConfig(net="tsrnf"), tasks.make("diffdrive")).entry_width
+        14
         """
-        f_x, f_u = self.task.jacobians(x, u)
-        u_x, u_u = self.task.utility_grads(x, u)
-        _, pi_x = input_jacobian(lambda z: self.actor_output(z, actor_state)[0], x)
-        d = u_x + (pi_x.transpose(-1, -2) @ u_u[..., None])[..., 0]
-        return _Entry(x, critic_state, d.detach(), (f_x + f_u @ pi_x).detach()), u_u, f_u
+        n = self.task.n
+        return 2 * n + self.state_size("critic_lambda") + n * n
 
-    def window_target(self, window: list[_Entry], x_end: torch.Tensor,
-                      state_end: torch.Tensor | None) -> torch.Tensor:
-        """The truncated lambda-target of the window's oldest state, bootstrapped by
-        ``Gl(x_end)``: ``G'_s = D_s + gamma M_s' p``, ``p = lambda G'_s + (1 - lambda) Gl(x_s)``.
+    def entry(self, ns: Namespace, plant: Any, x: Any, u: Any, s_lambda: Any, s_actor: Any,
+              w_actor: Any) -> tuple:
+        """What step ``t`` puts in the window, and the actor's ``U_u``, ``F_u`` rows: ``D_t =
+        U_x + A_x' U_u`` and the closed-loop Jacobian ``M_t = F_x + F_u A_x`` (row = output)."""
+        f_x, f_u = plant.jacobians(ns, x, u)
+        u_x, u_u = utility_grads(ns, self.task, x, u)
+        a_x = jacobian_rows(ns, self.actor_out(ns, w_actor, x, s_actor)[0], x)
+        d = u_x + rmatvec(ns, a_x, u_u)
+        m = [f_x[i] + rmatvec(ns, a_x, f_u[i]) for i in range(len(f_x))]
+        return (ns.cat([x, s_lambda, d, *m]), u_u, *f_u)
 
-        Examples
-        --------
-        >>> from toolbox.vgl import tasks
-        >>> agent = NSVGL(NSVGLConfig(net="linear"), tasks.make("lq"), runs=1)
-        >>> z = torch.zeros(1, 1, 2, dtype=torch.float64)
-        >>> agent.window_target([agent.transition(z, z, None, None)[0]], z, None).shape
-        torch.Size([1, 1, 2])
-        """
+    def _parts(self, ns: Namespace, e: Any) -> tuple[Any, Any, Any, list]:
+        n, ks = self.task.n, self.state_size("critic_lambda")
+        m = [ns.cols(e, 2 * n + ks + i * n, 2 * n + ks + (i + 1) * n) for i in range(n)]
+        return ns.cols(e, 0, n), ns.cols(e, n, n + ks), ns.cols(e, n + ks, 2 * n + ks), m
+
+    def _slot(self, ns: Namespace, window: Any, k: int) -> tuple[Any, Any, Any, list]:
+        width = self.entry_width
+        return self._parts(ns, ns.cols(window, k * width, (k + 1) * width))
+
+    def window_target(self, ns: Namespace, plant: Any, w_lambda: Any, window: Any, x_end: Any,
+                      s_end: Any, first: int = 0) -> tuple:
+        """The truncated lambda-target of slot ``first`` (the window's oldest entry),
+        bootstrapped by ``Gl(x_end)``: backwards over the slots ``G'_s = D_s + gamma M_s' p``,
+        ``p = lambda G'_s + (1 - lambda) Gl(x_s)``; and that slot's ``x`` and state."""
         c = self.config
-        with torch.no_grad():
-            p = self.critic_output("critic_lambda", x_end, state_end)[0]
-            for k in range(len(window) - 1, -1, -1):
-                e = window[k]
-                target = e.d + c.gamma * rmatvec(e.m, p)
-                if k:
-                    p = c.lam * target + (1 - c.lam) * \
-                        self.critic_output("critic_lambda", e.x, e.state)[0]
-        return target
+        p = self.critic_out(ns, "critic_lambda", w_lambda, x_end, s_end)[0]
+        for k in range(c.n_steps - 1, first - 1, -1):
+            x, state, d, m = self._slot(ns, window, k)
+            target = d + c.gamma * rmatvec(ns, m, p)
+            if k > first:
+                p = c.lam * target + (1 - c.lam) * self.critic_out(
+                    ns, "critic_lambda", w_lambda, x, state)[0]
+        x, state, _, _ = self._slot(ns, window, first)
+        return target, x, state
 
-    def _window_update(self, window: list[_Entry], x_end: torch.Tensor,
-                       state_end: torch.Tensor | None, rate: torch.Tensor) -> None:
-        target = self.window_target(window, x_end, state_end)
-        oldest = window[0]
-        g = self.critic_output("critic_lambda", oldest.x, oldest.state)[0]
-        self._critic_step("critic_lambda", g, target, rate)
+    def critic_gradient(self, ns: Namespace, plant: Any, w: Any, x: Any, state: Any,
+                        target: Any, name: str) -> tuple:
+        """``lr_critic`` times the weight gradient of critic ``name``'s loss
+        ``1/2 |(G - G') / s|^2`` at ``x`` (mean over the batch; the target an input, held)."""
+        err = (self.critic_out(ns, name, w, x, state)[0] - target) / self.gradient_scale
+        loss = 0.5 * sum_all(ns, err * err) / x.shape[-2]
+        return (self.config.lr_critic * ns.gradient(loss, w),)
 
-    def _critic_step(self, name: str, g: torch.Tensor, target: torch.Tensor,
-                     rate: torch.Tensor) -> None:
-        loss = critic_loss(g, target, self.gradient_scale)
-        gradient_step(self.params[name], loss, rate * self.config.lr_critic)
+    def actor_gradient(self, ns: Namespace, plant: Any, w: Any, x: Any, state: Any,
+                       dq_du: Any) -> tuple:
+        """``lr_actor`` times the weight gradient of ``u . dQ/du`` (``dQ/du`` held)."""
+        loss = sum_all(ns, self.actor_out(ns, w, x, state)[0] * dq_du) / x.shape[-2]
+        return (self.config.lr_actor * ns.gradient(loss, w),)
 
-    def learn(self, traj: Trajectory, rate: torch.Tensor) -> torch.Tensor:
-        """Not used: NSVGL learns online, inside :meth:`iteration`."""  # pragma: no cover
-        raise NotImplementedError("NSVGL learns online; call iteration()")
+    # --- one online step ----------------------------------------------------------------------
+    def online_step(self, ns: Namespace, plant: Any, x: Any, s0: Any, s_lambda: Any,
+                    s_actor: Any, w0: Any, w_lambda: Any, w_actor: Any, window: Any, g_sum: Any,
+                    full: Any, disturbance: Any) -> tuple:
+        """Step ``t``: act, advance the plant, then the three updates (``CN(0)``, the actor,
+        ``CN(lambda)`` on the window's oldest entry once the window is ``full``)."""
+        c = self.config
+        u, n0, n_lambda, n_actor = plant.held(self._act, x, s0, s_lambda, s_actor, w0, w_lambda,
+                                              w_actor)
+        x_next = plant.advance(ns, x, u, disturbance)
+        g0_next, gl_next = plant.held(self._next_values, x_next, n0, n_lambda, w0, w_lambda)
+        entry, u_u, *f_u = plant.held(self.entry, x, u, s_lambda, s_actor, w_actor)
+        g0 = self.critic_out(ns, "critic0", w0, x, s0)[0]
+        _, _, d, m = self._parts(ns, entry)
+        target0 = d + c.gamma * rmatvec(ns, m, g0_next)
+        step0, = plant.held(partial(self.critic_gradient, name="critic0"), w0, x, s0, target0)
+        dq_du = u_u + c.gamma * rmatvec(ns, f_u, (1 - c.lam) * g0_next + c.lam * gl_next)
+        step_actor, = plant.held(self.actor_gradient, w_actor, x, s_actor, dq_du)
+        width = self.entry_width
+        window = entry if c.n_steps == 1 else ns.cat([ns.cols(window, width, c.n_steps * width),
+                                                      entry])
+        target, x_old, s_old = plant.held(self.window_target, w_lambda, window, x_next, n_lambda)
+        step_lambda, = plant.held(partial(self.critic_gradient, name="critic_lambda"), w_lambda,
+                                  x_old, s_old, target)
+        return (x_next, n0, n_lambda, n_actor, w0 - step0, w_lambda - full * step_lambda,
+                w_actor - step_actor, window, g_sum + ns.sum_rows(g0), x, u)
 
-    def iteration(self, x0: torch.Tensor, rate: torch.Tensor) -> IterationLog:
-        """One trajectory of ``horizon`` steps with the three online updates at every step.
+    def _act(self, ns: Namespace, plant: Any, x: Any, s0: Any, s_lambda: Any, s_actor: Any,
+             w0: Any, w_lambda: Any, w_actor: Any) -> tuple:
+        w = {"critic0": w0, "critic_lambda": w_lambda, "actor": w_actor}
+        u, nxt = self.control(ns, plant, w, x,
+                              {"critic0": s0, "critic_lambda": s_lambda, "actor": s_actor})
+        return u, nxt["critic0"], nxt["critic_lambda"], nxt["actor"]
 
-        Examples
-        --------
-        >>> from toolbox.vgl import tasks
-        >>> task = tasks.make("lq")
-        >>> agent = NSVGL(NSVGLConfig(net="linear", horizon=4), task, runs=2)
-        >>> agent.iteration(task.reset(2, 1, torch.Generator()), torch.ones(2)).trajectory.u.shape
-        torch.Size([2, 1, 4, 2])
-        """
-        c, task = self.config, self.task
-        states = self.initial_states(x0.shape[1])
-        x, xs, us, window, means = x0, [x0], [], [], []
-        for _ in range(c.horizon):
-            with torch.no_grad():
-                u, nxt = self.act(x, states)
-                x_next = task.advance(x, u)
-            entry, u_u, f_u = self.transition(x, u, states["actor"], states["critic_lambda"])
-            d, m = entry.d, entry.m
-            with torch.no_grad():
-                g0_next = self.critic_output("critic0", x_next, nxt["critic0"])[0]
-                gl_next = self.critic_output("critic_lambda", x_next, nxt["critic_lambda"])[0]
-            g0 = self.critic_output("critic0", x, states["critic0"])[0]
-            means.append(g0.detach())
-            target0 = d + c.gamma * rmatvec(m, g0_next)
-            self._critic_step("critic0", g0, target0, rate)
-            grad_next = (1 - c.lam) * g0_next + c.lam * gl_next
-            dq_du = control_gradient(u_u, f_u, grad_next, c.gamma)
-            u_pred = self.actor_output(x, states["actor"])[0]
-            gradient_step(self.params["actor"], actor_loss(u_pred, dq_du), rate * c.lr_actor)
-            window.append(entry)
-            if len(window) == c.n_steps:
-                self._window_update(window, x_next, nxt["critic_lambda"], rate)
-                window.pop(0)
-            x, states = x_next, nxt
-            xs.append(x)
-            us.append(u)
-        while window:
-            self._window_update(window, x, states["critic_lambda"], rate)
-            window.pop(0)
-        traj = Trajectory(torch.stack(xs, 2), torch.stack(us, 2), {k: None for k in self.nets})
-        return IterationLog(traj, torch.stack(means, 2).mean(dim=(1, 2)))
+    def _next_values(self, ns: Namespace, plant: Any, x: Any, s0: Any, s_lambda: Any, w0: Any,
+                     w_lambda: Any) -> tuple:
+        return (self.critic_out(ns, "critic0", w0, x, s0)[0],
+                self.critic_out(ns, "critic_lambda", w_lambda, x, s_lambda)[0])
+
+    def flush_step(self, ns: Namespace, plant: Any, w_lambda: Any, window: Any, x_end: Any,
+                   s_end: Any, first: int) -> tuple:
+        """At the end of a trajectory: the update of ``CN(lambda)`` on slot ``first`` with the
+        shorter window ``first .. n_steps - 1`` bootstrapped by ``Gl(x_T)``."""
+        target, x, state = plant.held(partial(self.window_target, first=first), w_lambda,
+                                      window, x_end, s_end)
+        step, = plant.held(partial(self.critic_gradient, name="critic_lambda"), w_lambda, x,
+                           state, target)
+        return (w_lambda - step,)
+
+    def program(self, run: Any, w: dict[str, Any], x0: Any, disturbance: Any) -> dict[str, Any]:
+        """One trajectory of ``horizon`` steps with the three online updates at every step, then
+        the flush of the window (:meth:`flush_step`, ever shorter windows)."""
+        c = self.config
+        steps, n_steps = c.horizon, c.n_steps
+        states = tuple(run.zeros(x0, self.state_size(n)) for n in self.names)
+        carry = (x0, *states, w["critic0"], w["critic_lambda"], w["actor"],
+                 run.zeros(x0, n_steps * self.entry_width), run.zeros(w["critic0"], self.task.n))
+        full = run.sequence([[[1.0 if t >= n_steps - 1 else 0.0]] for t in range(steps)])
+        carry, (xs, us) = run.fold(self.online_step, carry, (full,), (disturbance,), steps)
+        x_last, _, s_lambda, _, w0, w_lambda, w_actor, window, g_sum = carry
+        for first in range(n_steps - min(steps, n_steps - 1), n_steps):
+            w_lambda, = run.call(partial(self.flush_step, first=first), w_lambda, window, x_last,
+                                 s_lambda)
+        return {"weights": {"critic0": w0, "critic_lambda": w_lambda, "actor": w_actor},
+                "x": xs, "x_last": x_last, "u": us, "gradient": g_sum / (x0.shape[-2] * steps)}

@@ -29,22 +29,10 @@ import numpy as np
 import torch
 
 from toolbox.adp.common import check_fraction, check_positive
+from toolbox.models import diffdrive
 from toolbox.vgl.common import DTYPE, Trajectory, trajectory_mse
 
 Controller = Callable[[torch.Tensor], torch.Tensor]
-
-
-def _holding_torque(task: Any, v: np.ndarray, disturbance: np.ndarray | None,
-                    acc: np.ndarray) -> np.ndarray:
-    """Wheel torques that give the acceleration ``acc`` at velocity ``v`` (true model)."""
-    wheel_of_v, torque_to_acc, coriolis = task._numpy_mats
-    ang = v[..., 1:2]
-    tau_wheel = (acc - ang * (v[..., [1, 0]] * coriolis)) @ np.linalg.inv(torque_to_acc)
-    wheel = v @ wheel_of_v
-    u = tau_wheel + task.p.F_v * wheel + task.p.F_d * np.sign(wheel)
-    if disturbance is not None:
-        u = u - disturbance
-    return u
 
 
 def _fit(hold: np.ndarray, demand: np.ndarray, bound: float) -> np.ndarray:
@@ -83,9 +71,9 @@ def computed_torque(task: Any, gain: float = 10.0, *,
         e = x.detach().numpy()
         dist = task.disturbance.numpy() if compensate_disturbance and task.disturbance is not None \
             else None
-        v = e + task._ref_numpy
-        hold = _holding_torque(task, v, dist, np.zeros_like(e))
-        demand = _holding_torque(task, v, dist, -gain * e) - hold
+        v = e + task.ref.numpy()
+        hold = diffdrive.holding_torque(v, np.zeros_like(e), task.p, dist)
+        demand = diffdrive.holding_torque(v, -gain * e, task.p, dist) - hold
         return task.clip(torch.from_numpy(hold + _fit(hold, demand, task.u_max) * demand))
 
     return control_law
@@ -106,8 +94,8 @@ def lqr_gain(task: Any, gamma: float = 0.99) -> tuple[np.ndarray, np.ndarray, np
     ((2, 2), True)
     """
     check_fraction("gamma", gamma, low_open=True)
-    ref = task._ref_numpy
-    u_ss = _holding_torque(task, ref, None, np.zeros(2))
+    ref = task.ref.numpy()
+    u_ss = diffdrive.holding_torque(ref, np.zeros(2), task.p)
     zero = torch.zeros(1, 1, 2, dtype=DTYPE)
     f_x, f_u = task.jacobians(zero, torch.from_numpy(u_ss).reshape(1, 1, 2))
     a, b = f_x[0, 0].numpy(), f_u[0, 0].numpy()

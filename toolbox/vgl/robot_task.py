@@ -24,6 +24,7 @@ import torch
 from toolbox.base import DTYPE
 from toolbox.models import diffdrive
 from toolbox.vgl.task_base import Task
+from toolbox.xp import TORCH, Namespace
 
 #: the circle reference: forward speed (m/s) and the yaw rate that makes the centre of mass draw
 #: a circle of 0.93 m diameter (the axle centre runs on radius sqrt(0.465^2 - d^2)).
@@ -93,6 +94,7 @@ class RobotTracking(Task):
     disturbance: torch.Tensor | None = field(default=None, repr=False)
 
     name = "diffdrive"
+    traceable = True
     #: the networks see ``x / 1.2`` (errors reach ``omega_r`` = 1.1 rad/s at rest)
     input_scale = 1.2
     #: the critic outputs ``50 net(.)``: ``2 P x`` of the LQR reference reaches about 60
@@ -109,52 +111,24 @@ class RobotTracking(Task):
         self.Q = self.q * torch.eye(2, dtype=DTYPE)
         self.R = self.r * torch.eye(2, dtype=DTYPE)
         self.ref = torch.tensor(self.reference, dtype=DTYPE)
-        self._ref_numpy = self.ref.numpy().copy()
-        p = self.p
-        mass = diffdrive.mass_matrix(p)
-        wheel_of_v = np.array([[1 / p.r, 1 / p.r], [p.b / p.r, -p.b / p.r]])  # w = v @ this
-        torque_to_acc = wheel_of_v.T / np.diag(mass)  # (M^-1 B)', applied as tau @ this
-        c = p.d * (p.m_T - 2 * p.m_w)
-        coriolis = np.array([c / mass[0, 0], -c / mass[1, 1]])
-        self._numpy_mats = (wheel_of_v, torque_to_acc, coriolis)
-        self._torch_mats = tuple(torch.tensor(a, dtype=DTYPE) for a in self._numpy_mats)
 
-    def velocity_dynamics(self, v: Any, u: Any, disturbance: Any = None) -> Any:
-        """``[v_dot, omega_dot]``: :func:`toolbox.models.diffdrive.velocity_dynamics`, batched,
-        for torch tensors (differentiable) or numpy arrays alike.
-
-        Written with matrix products: wheel rates ``w = W v``, wheel torques
-        ``tau - F_v w - F_d sgn(w) (+ tau_d)``, accelerations ``M^-1 (B tau_w + coriolis)``.
+    def model(self, ns: Namespace, x: Any, u: Any, disturbance: Any = None) -> Any:
+        """One RK4 step of the error, ``(B, 2)`` arrays of ``ns`` (:mod:`toolbox.xp`): the
+        equations of :func:`toolbox.models.diffdrive.tracking_step`, with ``disturbance`` the
+        plant, without it the learner's model.
 
         Examples
         --------
-        >>> task = RobotTracking(rho=0.0)
-        >>> round(task.velocity_dynamics(torch.zeros(2, dtype=DTYPE),
-        ...                              torch.ones(2, dtype=DTYPE))[0].item(), 5)
-        0.04938
+        >>> import casadi as ca
+        >>> from toolbox.xp import CASADI
+        >>> RobotTracking().model(CASADI, ca.SX.sym("x", 1, 2), ca.SX.sym("u", 1, 2)).shape
+        (1, 2)
         """
-        lib = torch if isinstance(v, torch.Tensor) else np
-        mats = self._torch_mats if lib is torch else self._numpy_mats
-        wheel_of_v, torque_to_acc, coriolis = mats
-        wheel = v @ wheel_of_v
-        tau = u - self.p.F_v * wheel - self.p.F_d * lib.sign(wheel)
-        if disturbance is not None:
-            tau = tau + disturbance
-        ang = v[..., 1:2]
-        return tau @ torque_to_acc + ang * (v[..., [1, 0]] * coriolis)
-
-    def _rk4(self, v: Any, u: Any, disturbance: Any) -> Any:
-        dt = self.p.dt
-        k1 = self.velocity_dynamics(v, u, disturbance)
-        k2 = self.velocity_dynamics(v + dt / 2 * k1, u, disturbance)
-        k3 = self.velocity_dynamics(v + dt / 2 * k2, u, disturbance)
-        k4 = self.velocity_dynamics(v + dt * k3, u, disturbance)
-        return v + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return diffdrive.tracking_step(ns, x, u, self.reference, self.p, disturbance)
 
     def step(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        """The learner's model: one RK4 step of the error, without the disturbance.
-
-        Differentiable torch when a gradient is asked for, else the same equations in numpy.
+        """The learner's model: one RK4 step of the error, without the disturbance
+        (differentiable; :meth:`~toolbox.vgl.task_base.Task.jacobians` by autograd).
 
         Examples
         --------
@@ -162,61 +136,10 @@ class RobotTracking(Task):
         >>> task.step(torch.zeros(1, 1, 2, dtype=DTYPE), torch.zeros(1, 1, 2, dtype=DTYPE)).shape
         torch.Size([1, 1, 2])
         """
-        if torch.is_grad_enabled() and (x.requires_grad or u.requires_grad):
-            return self._rk4(x + self.ref, u, None) - self.ref
-        ref = self._ref_numpy
-        return torch.from_numpy(self._rk4(x.detach().numpy() + ref, u.detach().numpy(), None) - ref)
-
-    def _dynamics_jacobian(self, v: np.ndarray) -> np.ndarray:
-        """``d v_dot / d v`` ``(..., 2, 2)`` (row = output); the sign's derivative is 0."""
-        wheel_of_v, torque_to_acc, coriolis = self._numpy_mats
-        viscous = -self.p.F_v * (wheel_of_v @ torque_to_acc).T
-        lin, ang = v[..., 0], v[..., 1]
-        jac = np.broadcast_to(viscous, v.shape[:-1] + (2, 2)).copy()
-        jac[..., 0, 1] += 2 * coriolis[0] * ang
-        jac[..., 1, 0] += coriolis[1] * ang
-        jac[..., 1, 1] += coriolis[1] * lin
-        return jac
-
-    def jacobians(self, x: torch.Tensor, u: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Exact RK4 Jacobians ``(F_x, F_u)`` (row = output), propagated through the four stages
-        in numpy (``tests/test_vgl.py`` holds them against autograd).
-
-        Examples
-        --------
-        >>> task = RobotTracking()
-        >>> fx, fu = task.jacobians(torch.zeros(1, 1, 2, dtype=DTYPE),
-        ...                         torch.zeros(1, 1, 2, dtype=DTYPE))
-        >>> fx.shape, fu.shape
-        (torch.Size([1, 1, 2, 2]), torch.Size([1, 1, 2, 2]))
-        """
-        dt = self.p.dt
-        v = x.detach().numpy() + self._ref_numpy
-        uu = u.detach().numpy()
-        eye = np.eye(2)
-        j_u = self._numpy_mats[1].T
-        k_prev = None
-        dk_dv, dk_du, ks_v, ks_u = None, None, [], []
-        for c in (0.0, 0.5, 0.5, 1.0):
-            if k_prev is None:
-                stage_v, dv_dv, dv_du = v, eye, np.zeros(2)
-            else:
-                stage_v = v + c * dt * k_prev
-                dv_dv, dv_du = eye + c * dt * dk_dv, c * dt * dk_du
-            jac = self._dynamics_jacobian(stage_v)
-            dk_dv = jac @ dv_dv
-            dk_du = jac @ dv_du + j_u if k_prev is not None else np.broadcast_to(
-                j_u, jac.shape).copy()
-            k_prev = self.velocity_dynamics(stage_v, uu, None)
-            ks_v.append(dk_dv)
-            ks_u.append(dk_du)
-        f_x = eye + dt / 6 * (ks_v[0] + 2 * ks_v[1] + 2 * ks_v[2] + ks_v[3])
-        f_u = dt / 6 * (ks_u[0] + 2 * ks_u[1] + 2 * ks_u[2] + ks_u[3])
-        return torch.from_numpy(f_x), torch.from_numpy(f_u)
+        return self.model(TORCH, x, u)
 
     def advance(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        """The plant: one RK4 step of the error with each run's disturbance (drawn at reset),
-        computed in numpy (no gradient is needed here, and small numpy arrays are faster).
+        """The plant: one RK4 step of the error with each run's disturbance (drawn at reset).
 
         Examples
         --------
@@ -225,10 +148,8 @@ class RobotTracking(Task):
         >>> bool((task.advance(x, 0 * x) != task.step(x, 0 * x)).any())
         True
         """
-        ref = self._ref_numpy
-        dist = None if self.disturbance is None else self.disturbance.numpy()
-        out = self._rk4(x.detach().numpy() + ref, u.detach().numpy(), dist) - ref
-        return torch.from_numpy(out)
+        with torch.no_grad():
+            return self.model(TORCH, x, u, self.disturbance)
 
     def reset(self, runs: int, batch: int, generator: torch.Generator) -> torch.Tensor:
         """At rest (error ``-reference``; exploring trajectories see ``spread``); draws each run's

@@ -23,7 +23,7 @@ Examples
 --------
 >>> from toolbox.vgl import tasks
 >>> from toolbox.vgl.common import train
->>> agent = SNVGL(SNVGLConfig(net="linear"), tasks.make("lq"), runs=2, seed=0)
+>>> agent = SNVGL(SNVGLConfig(net="linear", horizon=10), tasks.make("lq"), runs=2, seed=0)
 >>> train(agent, 2).mse.shape
 (2, 2)
 """
@@ -31,20 +31,12 @@ Examples
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
-import torch
+import numpy as np
 
-from toolbox.vgl.common import (
-    Agent,
-    States,
-    Trajectory,
-    critic_loss,
-    gradient_step,
-    model_derivatives,
-    rmatvec,
-    vgl_targets,
-)
+from toolbox.vgl.common import Agent, States, rmatvec, sum_all, utility_grads
+from toolbox.xp import Namespace
 
 
 @dataclass(frozen=True)
@@ -90,19 +82,6 @@ class SNVGLConfig(CriticOnlyConfig):
     solve_iterations: int = 1
 
 
-def greedy_control(g: torch.Tensor, grad_next: torch.Tensor, r_inv: torch.Tensor,
-                   gamma: float) -> torch.Tensor:
-    """``u = -(gamma / 2) R^-1 g' G`` for ``g`` ``(..., n, m)``, ``G`` ``(..., n)``.
-
-    Examples
-    --------
-    >>> g = torch.tensor([[1.0], [2.0]])
-    >>> greedy_control(g, torch.tensor([1.0, 1.0]), torch.eye(1), 1.0).item()
-    -1.5
-    """
-    return -(gamma / 2) * (rmatvec(g, grad_next) @ r_inv.T)
-
-
 class SNVGL(Agent):
     """``R`` independent SNVGL(lambda) learners: one critic, the control from the critic.
 
@@ -113,47 +92,53 @@ class SNVGL(Agent):
     ['critic']
     """
 
+    rates: ClassVar[dict[str, str]] = {"critic": "lr_critic"}
+
     def __init__(self, config: Any, task: Any, runs: int = 1, seed: int = 0) -> None:
         self._setup(config, task, runs, seed, {"critic": task.n})
-        self.r_inv = torch.linalg.inv(task.R)
+        self.r_inv = np.linalg.inv(task.R.numpy())
 
-    def act(self, x: torch.Tensor, states: States) -> tuple[torch.Tensor, States]:
-        """The greedy control from the critic (fixed-point solve); advances the critic's state.
+    def greedy(self, ns: Namespace, g: list, grad_next: Any) -> Any:
+        """``u = -(gamma / 2) R^-1 g' G``, clipped to the bounds (``g`` the rows of the input
+        matrix, ``G`` ``(B, n)``).
 
         Examples
         --------
+        >>> import torch
         >>> from toolbox.vgl import tasks
-        >>> agent = SNVGL(SNVGLConfig(), tasks.make("diffdrive"), runs=2)
-        >>> agent.act(torch.zeros(2, 1, 2, dtype=torch.float64), agent.initial_states(1))[0].shape
-        torch.Size([2, 1, 2])
+        >>> from toolbox.xp import TORCH
+        >>> agent = SNVGL(SNVGLConfig(gamma=1.0), tasks.make("lq"))
+        >>> g = [torch.tensor([[1.0, 0.0]], dtype=torch.float64),
+        ...      torch.tensor([[0.0, 2.0]], dtype=torch.float64)]
+        >>> agent.greedy(TORCH, g, torch.tensor([[1.0, 1.0]], dtype=torch.float64)).tolist()
+        [[-0.5, -1.0]]
         """
-        c, task = self.config, self.task
-        g = task.input_matrix(x)
-        with torch.no_grad():
-            grad, state = self.critic_output("critic", x, states["critic"])
-            u = task.clip(greedy_control(g, grad, self.r_inv, c.gamma))
-            for _ in range(c.solve_iterations):
-                grad_next = self.critic_output("critic", task.step(x, u), state)[0]
-                u = task.clip(greedy_control(g, grad_next, self.r_inv, c.gamma))
+        u = -(self.config.gamma / 2) * ns.matmul(rmatvec(ns, g, grad_next),
+                                                 ns.const(self.r_inv.T))
+        u_max = self.task.u_max
+        return u if u_max is None else ns.clip(u, -u_max, u_max)
+
+    def control(self, ns: Namespace, plant: Any, w: dict[str, Any], x: Any,
+                states: States) -> tuple[Any, States]:
+        """The greedy control from the critic (fixed-point solve); advances the critic's state."""
+        g = plant.input_matrix(ns, x)
+        grad, state = self.critic_out(ns, "critic", w["critic"], x, states["critic"])
+        u = self.greedy(ns, g, grad)
+        for _ in range(self.config.solve_iterations):
+            grad_next = self.critic_out(ns, "critic", w["critic"], plant.model(ns, x, u), state)[0]
+            u = self.greedy(ns, g, grad_next)
         return u, {"critic": state}
 
-    def learn(self, traj: Trajectory, rate: torch.Tensor) -> torch.Tensor:
-        """One SNVGL(lambda) critic update from ``traj``; the mean critic output ``(R, n)``.
-
-        Examples
-        --------
-        >>> from toolbox.vgl import tasks
-        >>> task = tasks.make("lq")
-        >>> agent = SNVGL(SNVGLConfig(net="linear"), task, runs=2)
-        >>> traj = agent.rollout(task.reset(2, 1, torch.Generator()), 5)
-        >>> agent.learn(traj, torch.ones(2, dtype=torch.float64)).shape
-        torch.Size([2, 2])
+    def learn_step(self, ns: Namespace, plant: Any, p: Any, g_next: Any, grad_critic: Any,
+                   g_sum: Any, x: Any, u: Any, s_critic: Any, w_critic: Any) -> tuple:
+        """Step ``t`` of the backward pass: the target ``G'_t = U_x + gamma F_x' p_{t+1}`` and
+        the critic's weight gradient at ``x_t``; returns ``p_t``, ``G_t`` and the sums.
         """
-        c, task = self.config, self.task
-        steps = traj.u.shape[2]
-        f_x, f_u, u_x, u_u = model_derivatives(task, traj)
-        g_all = self.critic_along("critic", traj)
-        targets = vgl_targets(g_all.detach(), u_x, u_u, f_x, f_u, None, c.gamma, self.lam)
-        loss = critic_loss(g_all[:, :, :steps], targets, self.gradient_scale)
-        gradient_step(self.params["critic"], loss, rate * c.lr_critic)
-        return g_all.detach()[:, :, :steps].reshape(self.runs, -1, task.n).mean(1)
+        c = self.config
+        g = self.critic_out(ns, "critic", w_critic, x, s_critic)[0]
+        f_x = plant.jacobians(ns, x, u)[0]
+        target = utility_grads(ns, self.task, x, u)[0] + c.gamma * rmatvec(ns, f_x, p)
+        err = (g - target) / self.gradient_scale
+        loss = 0.5 * sum_all(ns, err * err) / (x.shape[-2] * c.horizon)
+        return (self.lam * target + (1 - self.lam) * g, g,
+                grad_critic + ns.gradient(loss, w_critic), g_sum + ns.sum_rows(g))

@@ -16,6 +16,8 @@ Examples
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 
 
@@ -34,6 +36,15 @@ class Task:
     u_max: float | None = None
     #: whether ``step`` is differentiable torch (``jacobians`` by autograd)
     differentiable = True
+    #: whether :meth:`model` traces on CasADi symbols (the compiled fast path applies)
+    traceable = False
+    #: why not, when it does not
+    untraceable = "its equations are torch only"
+
+    def model(self, ns: Any, x: Any, u: Any, disturbance: Any = None) -> Any:
+        """The model (and, with the run's ``disturbance``, the plant) on ``(B, n)`` arrays of the
+        namespace ``ns`` of :mod:`toolbox.xp`; tasks with :attr:`traceable` implement it."""
+        raise NotImplementedError(f"{type(self).__name__} has no traceable model")
 
     def step(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:  # pragma: no cover
         """The model ``f(x, u)``."""

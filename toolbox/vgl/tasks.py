@@ -25,6 +25,8 @@ torch.Size([2, 1, 2])
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import torch
 
@@ -38,8 +40,8 @@ from toolbox.vgl.robot_task import (
 )
 from toolbox.vgl.task_base import Task
 
-__all__ = ["CIRCLE_DIAMETER", "PLANTS", "REFERENCE_RATE", "REFERENCE_SPEED", "LinearQuadratic",
-           "Nonlinear2", "RobotTracking", "Task", "check_rho", "make"]
+__all__ = ["CIRCLE_DIAMETER", "PLANTS", "REFERENCE_RATE", "REFERENCE_SPEED", "TRACEABLE",
+           "LinearQuadratic", "Nonlinear2", "RobotTracking", "Task", "check_rho", "make"]
 
 
 def _check_matrix(name: str, value: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
@@ -66,6 +68,7 @@ class LinearQuadratic(Task):
     """
 
     name = "lq"
+    traceable = True
 
     def __init__(self, a: np.ndarray, b: np.ndarray, *, q: np.ndarray | None = None,
                  r: np.ndarray | None = None, spread: float = 1.0) -> None:
@@ -84,6 +87,19 @@ class LinearQuadratic(Task):
         self.A, self.B = torch.tensor(a, dtype=DTYPE), torch.tensor(b, dtype=DTYPE)
         self.Q, self.R = torch.tensor((q + q.T) / 2, dtype=DTYPE), torch.tensor((r + r.T) / 2,
                                                                                  dtype=DTYPE)
+
+    def model(self, ns: Any, x: Any, u: Any, disturbance: Any = None) -> Any:
+        """``A x + B u`` on ``(B, n)`` arrays of ``ns`` (:mod:`toolbox.xp`; no disturbance).
+
+        Examples
+        --------
+        >>> import casadi as ca
+        >>> from toolbox.xp import CASADI
+        >>> LinearQuadratic(np.eye(2), np.eye(2)).model(CASADI, ca.SX.sym("x", 1, 2),
+        ...                                             ca.SX.sym("u", 1, 2)).shape
+        (1, 2)
+        """
+        return ns.matmul(x, ns.const(self.A.numpy().T)) + ns.matmul(u, ns.const(self.B.numpy().T))
 
     def step(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """``A x + B u``.
@@ -187,6 +203,8 @@ class Nonlinear2(Task):
 
 
 PLANTS = ("diffdrive", "mjcf:diffdrive", "lq", "nonlinear2")
+#: the plants whose model and plant CasADi traces (:attr:`Task.traceable`: the compiled path)
+TRACEABLE = ("diffdrive", "lq")
 
 
 def make(plant: str, *, rho: float = 0.001) -> Task:

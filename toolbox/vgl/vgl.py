@@ -6,7 +6,8 @@ the actor ``u = A(x)`` learns to minimise ``U + gamma J(f(x, u))``. One iteratio
 1. roll the actor out on the plant for ``horizon`` steps (recurrent networks carry their state);
 2. take the model Jacobians ``F_x, F_u`` (row = output), the utility gradients and the actor's
    Jacobian ``A_x = du/dx`` along the trajectory;
-3. targets, backwards from the critic's ``G(x_T)`` (:func:`~toolbox.vgl.common.vgl_targets`)::
+3. targets, backwards from the critic's ``G(x_T)`` (:meth:`VGL.learn_step`, one step of the
+   backward fold of :meth:`~toolbox.vgl.common.Agent.program`)::
 
        G'_t = U_x + gamma F_x' p_{t+1} + A_x' (U_u + gamma F_u' p_{t+1}),
        p_t = lambda G'_t + (1 - lambda) G_t;
@@ -24,7 +25,7 @@ Examples
 --------
 >>> from toolbox.vgl import tasks
 >>> task = tasks.make("lq")
->>> agent = VGL(VGLConfig(net="linear", lam=0.5), task, runs=2, seed=0)
+>>> agent = VGL(VGLConfig(net="linear", lam=0.5, horizon=10), task, runs=2, seed=0)
 >>> from toolbox.vgl.common import train
 >>> train(agent, 3).mse.shape
 (2, 3)
@@ -33,21 +34,10 @@ Examples
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
-import torch
-
-from toolbox.vgl.common import (
-    ActorCritic,
-    Trajectory,
-    actor_loss,
-    control_gradient,
-    critic_loss,
-    gradient_step,
-    input_jacobian,
-    model_derivatives,
-    vgl_targets,
-)
+from toolbox.vgl.common import ActorCritic, jacobian_rows, rmatvec, sum_all, utility_grads
+from toolbox.xp import Namespace
 
 
 @dataclass(frozen=True)
@@ -104,36 +94,32 @@ class VGL(ActorCritic):
     torch.Size([3, 3, 6])
     """
 
+    rates: ClassVar[dict[str, str]] = {"critic": "lr_critic", "actor": "lr_actor"}
+
     def __init__(self, config: Any, task: Any, runs: int = 1, seed: int = 0) -> None:
         self._setup(config, task, runs, seed, {"critic": task.n, "actor": task.m})
 
-    def learn(self, traj: Trajectory, rate: torch.Tensor) -> torch.Tensor:
-        """One VGL(lambda) update of critic and actor from ``traj``; the mean critic output.
-
-        Examples
-        --------
-        >>> from toolbox.vgl import tasks
-        >>> task = tasks.make("lq")
-        >>> agent = VGL(VGLConfig(net="linear"), task, runs=2)
-        >>> traj = agent.rollout(task.reset(2, 1, torch.Generator()), 5)
-        >>> agent.learn(traj, torch.ones(2, dtype=torch.float64)).shape
-        torch.Size([2, 2])
+    def learn_step(self, ns: Namespace, plant: Any, p: Any, g_next: Any, grad_critic: Any,
+                   grad_actor: Any, g_sum: Any, x: Any, u: Any, s_critic: Any, s_actor: Any,
+                   w_critic: Any, w_actor: Any) -> tuple:
+        """Step ``t`` of the backward pass (:meth:`~toolbox.vgl.common.Agent.program`): from the
+        trace ``p = p_{t+1}`` and ``g_next = G_{t+1}``, the target ``G'_t`` and the weight
+        gradients of the critic's and the actor's losses at ``x_t``, added to the sums; returns
+        ``p_t``, ``G_t`` and the sums.
         """
-        c, task = self.config, self.task
-        runs, batch, steps = traj.u.shape[:3]
-        f_x, f_u, u_x, u_u = model_derivatives(task, traj)
-        xa, sa = self.flat("actor", traj, steps)
-        _, pi_x = input_jacobian(lambda z: self.actor_output(z, sa)[0], xa)
-        pi_x = pi_x.reshape(runs, batch, steps, task.m, task.n)
-
-        g_all = self.critic_along("critic", traj)
-        g_held = g_all.detach()
-        targets = vgl_targets(g_held, u_x, u_u, f_x, f_u, pi_x, c.gamma, self.lam)
-        dq_du = control_gradient(u_u, f_u, g_held[:, :, 1:], c.gamma)
-
-        u_pred = self.actor_output(xa, sa)[0].reshape(runs, batch, steps, task.m)
-        gradient_step(self.params["critic"],
-                      critic_loss(g_all[:, :, :steps], targets, self.gradient_scale),
-                      rate * c.lr_critic)
-        gradient_step(self.params["actor"], actor_loss(u_pred, dq_du), rate * c.lr_actor)
-        return g_held[:, :, :steps].reshape(runs, -1, task.n).mean(1)
+        c = self.config
+        samples = x.shape[-2] * c.horizon
+        g = self.critic_out(ns, "critic", w_critic, x, s_critic)[0]
+        f_x, f_u = plant.jacobians(ns, x, u)
+        u_x, u_u = utility_grads(ns, self.task, x, u)
+        u_pred = self.actor_out(ns, w_actor, x, s_actor)[0]
+        a_x = jacobian_rows(ns, u_pred, x)
+        target = u_x + rmatvec(ns, a_x, u_u) \
+            + c.gamma * (rmatvec(ns, f_x, p) + rmatvec(ns, a_x, rmatvec(ns, f_u, p)))
+        dq_du = u_u + c.gamma * rmatvec(ns, f_u, g_next)
+        err = (g - target) / self.gradient_scale
+        critic_loss = 0.5 * sum_all(ns, err * err) / samples
+        actor_loss = sum_all(ns, u_pred * dq_du) / samples
+        return (self.lam * target + (1 - self.lam) * g, g,
+                grad_critic + ns.gradient(critic_loss, w_critic),
+                grad_actor + ns.gradient(actor_loss, w_actor), g_sum + ns.sum_rows(g))

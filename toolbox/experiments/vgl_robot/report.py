@@ -47,7 +47,7 @@ def write_paper7(out: dict[str, Any], folder: Path | None = None,
     --------
     >>> import tempfile
     >>> from toolbox.experiments.vgl_robot.runs import paper7_full
-    >>> out = paper7_full(runs=1, iterations=2, jobs=1, engine="torch")
+    >>> out = paper7_full(runs=1, iterations=2, jobs=1)
     >>> md, data = write_paper7(out, Path(tempfile.mkdtemp()))
     >>> md.name, data.name
     ('vgl_paper7_rho0.001.md', 'vgl_paper7_rho0.001.json')
@@ -109,7 +109,7 @@ def paper7_summary(folder: Path | None = None) -> Path | None:
     >>> import tempfile
     >>> from toolbox.experiments.vgl_robot.runs import paper7_full
     >>> folder = Path(tempfile.mkdtemp())
-    >>> _ = write_paper7(paper7_full(runs=1, iterations=2, jobs=1, engine="torch"), folder)
+    >>> _ = write_paper7(paper7_full(runs=1, iterations=2, jobs=1), folder)
     >>> paper7_summary(folder).name
     'vgl_paper7.md'
     """
@@ -249,7 +249,7 @@ def write_exp1(out: dict[str, Any], folder: Path | None = None,
     --------
     >>> import tempfile
     >>> from toolbox.experiments.vgl_robot.runs import exp1_full
-    >>> out = exp1_full(runs=1, iterations=2, jobs=1, engine="torch")
+    >>> out = exp1_full(runs=1, iterations=2, jobs=1)
     >>> md, data = write_exp1(out, Path(tempfile.mkdtemp()))
     >>> md.name, data.name
     ('vgl_exp1_full.md', 'vgl_exp1_full.json')
@@ -334,15 +334,13 @@ def write_exp1(out: dict[str, Any], folder: Path | None = None,
 
 #: section 5's note on the budget: which engine reaches the seed's 12000 iterations
 SPEED_NOTE = (
-    "With the torch engine the seed's 12000 iterations per configuration are out of reach on "
-    "these shared cores (`reports/vgl_speed.md`, `python benchmarks/vgl_speed.py`: iterations "
-    "per second, batched against looped). The CasADi engine (`toolbox.vgl.engine_casadi`: the "
-    "same algorithm and, to 1e-9, the same numbers, `tests/test_vgl_engine.py`; speed in "
-    "`reports/vgl_engine_speed.md`) runs paper VII's full table for one rho in minutes: "
+    "Every learner runs on the compiled path by default (`toolbox.vgl.engine_casadi`: the "
+    "learner's one program traced by CasADi; `--engine torch` runs the same program eagerly; "
+    "speed in `reports/vgl_engine_speed.md` and `reports/nsvgl_speed.md`), which runs paper "
+    "VII's full table for one rho in minutes: "
     "`python -m toolbox.experiments.vgl_robot --paper7 --engine casadi --iterations 12000 "
     "--runs 5 --rho 0.001 --jobs 2` writes `reports/vgl_paper7_rho0.001.md`; `toolbox train "
-    "diffdrive --algo vgl --net tsrnf --iterations 12000 --engine casadi` runs one "
-    "configuration.")
+    "diffdrive --algo vgl --net tsrnf --iterations 12000` runs one configuration.")
 
 
 #: the pointer of ``reports/vgl_robot.md`` to the seed-budget runs of experiments 1 and 2

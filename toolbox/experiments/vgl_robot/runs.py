@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from toolbox import base
-from toolbox.vgl import engine_casadi, make_agent, tasks
+from toolbox.vgl import make_agent, tasks
 from toolbox.vgl import references as refs
 from toolbox.vgl.common import TrainResult, train
 
@@ -65,11 +65,12 @@ def budget(fast: bool | None = None) -> Budget:
 
 
 def fit(algo: str, *, runs: int, iterations: int, plant: str = "diffdrive", rho: float = 0.001,
-        seed: int = 0, engine: str = "torch", **options: Any) -> tuple[Any, TrainResult]:
+        seed: int = 0, engine: str | None = None, **options: Any) -> tuple[Any, TrainResult]:
     """Train ``algo`` on ``plant`` (all runs batched); return the agent and its result.
 
     ``spread`` among ``options`` goes to the robot task (exploring starts with ``batch > 1``).
-    ``engine="casadi"`` trains with :mod:`toolbox.vgl.engine_casadi` (same numbers, faster).
+    ``engine`` (:func:`toolbox.vgl.common.train`): ``None`` the agent's default (compiled where
+    the plant is traceable), ``"torch"`` the same program eagerly.
 
     Examples
     --------
@@ -81,11 +82,7 @@ def fit(algo: str, *, runs: int, iterations: int, plant: str = "diffdrive", rho:
     if "spread" in options:
         task.spread = options.pop("spread")
     agent = make_agent(algo, task, runs=runs, seed=seed, **options)
-    if engine == "casadi":
-        return agent, engine_casadi.train(agent, iterations, seed=seed, show=False)
-    if engine != "torch":
-        raise ValueError(f"engine={engine!r} is not known; allowed: torch, casadi")
-    return agent, train(agent, iterations, seed=seed)
+    return agent, train(agent, iterations, seed=seed, show=False, engine=engine)
 
 
 def iterations_to(curve: np.ndarray, level: float) -> int | None:
@@ -200,7 +197,7 @@ def long_runs(agents: dict[str, Any], rho: float = 0.001, steps: int = 700,
 
 # --- experiment 2: paper VII's table -------------------------------------------------------------
 def paper7_table(b: Budget | None = None, seed: int = 0,
-                 engine: str = "torch") -> list[dict[str, Any]]:
+                 engine: str | None = None) -> list[dict[str, Any]]:
     """RNF/TSRNF x VGL(0.9)/SNVGL(0.9) x theta on/off x rho: MSE over all iterations and at the
     last one (mean over the runs), divergences, seconds (the reduced budget of the report; the
     full protocol for one rho is :func:`paper7_full`).
@@ -253,7 +250,7 @@ def paper7_cell(net: str, algo: str, theta: bool, *, rho: float = 0.001, runs: i
 
     Examples
     --------
-    >>> cell = paper7_cell("rnf", "snvgl", False, runs=2, iterations=3, engine="torch")
+    >>> cell = paper7_cell("rnf", "snvgl", False, runs=2, iterations=3)
     >>> cell["net"], len(cell["curves"]), cell["diverged"]
     ('rnf', 2, 0)
     """
@@ -261,16 +258,8 @@ def paper7_cell(net: str, algo: str, theta: bool, *, rho: float = 0.001, runs: i
     task = tasks.make("diffdrive", rho=rho)
     agent = make_agent(algo, task, runs=runs, seed=seed, net=net, lam=lam,
                        net_options={"theta": theta})
-    start = time.perf_counter()
-    if engine == "casadi":
-        eng = engine_casadi.CasadiEngine(agent)
-        build_s = time.perf_counter() - start
-        res = engine_casadi.train(agent, iterations, seed=seed, show=False, engine=eng)
-    elif engine == "torch":
-        build_s = 0.0
-        res = train(agent, iterations, seed=seed, show=False)
-    else:
-        raise ValueError(f"engine={engine!r} is not known; allowed: torch, casadi")
+    build_s = agent.compile() if engine == "casadi" else 0.0
+    res = train(agent, iterations, seed=seed, show=False, engine=engine)
     s = res.summary()
     step = CURVE_EVERY if iterations >= 10 * CURVE_EVERY else 1
     curves = [[None if not np.isfinite(v) else float(v) for v in row[step - 1::step]]
@@ -298,7 +287,7 @@ def paper7_full(rho: float = 0.001, *, runs: int = 5, iterations: int = 12000, s
 
     Examples
     --------
-    >>> out = paper7_full(runs=1, iterations=2, jobs=1, engine="torch")
+    >>> out = paper7_full(runs=1, iterations=2, jobs=1)
     >>> len(out["rows"]), out["rows"][0]["net"]
     (8, 'rnf')
     """
@@ -345,7 +334,7 @@ def exp1_full(rho: float = 0.001, *, runs: int = 5, iterations: int = 12000, see
 
     Examples
     --------
-    >>> out = exp1_full(runs=1, iterations=2, jobs=1, engine="torch")
+    >>> out = exp1_full(runs=1, iterations=2, jobs=1)
     >>> list(out["results"]) == [label for label, _, _ in LEARNERS]
     True
     """
