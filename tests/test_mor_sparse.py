@@ -233,3 +233,13 @@ def test_cli_refuses_bad_files_in_one_line(tmp_path, capsys):
     large.save_matrices(big, A=a, B=b, C=c)
     assert main(["compare", str(big)]) == 2
     assert "at most 1000 states" in capsys.readouterr().err
+
+
+def test_order_above_the_low_rank_gramians_rank_is_capped_with_a_warning():
+    a, b, c = heat(150)
+    lti = large.as_system((a, b, c), dense_max=100)
+    with pytest.warns(RuntimeWarning, match="numerical rank [0-9]+, below the requested"):
+        red, info = baselines.reduce_baseline(lti, 60, "bt")
+    rank = int(np.sum(info.hsv > info.hsv[0] * np.finfo(float).eps * 150))
+    assert red.nstates == rank < 60 and info.adi_converged
+    assert info.error_bound == pytest.approx(2.0 * np.sum(info.hsv[rank:]), abs=1e-300)

@@ -609,13 +609,16 @@ class BaselineInfo:
     hsv : np.ndarray or None
         The Hankel singular values the bound was summed over.
     warnings : list of str
-        Messages of the solvers (ADI or IRKA not converged).
+        Messages of the solvers (ADI or IRKA not converged, order above the numerical rank).
+    adi_converged : bool or None
+        pyMOR's BT and SPA: whether both low-rank ADI iterations reached their tolerance.
     """
 
     engine: str
     error_bound: float | None = None
     hsv: np.ndarray | None = None
     warnings: list[str] = field(default_factory=list)
+    adi_converged: bool | None = None
 
 
 #: IRKA compares the shifts with this many previous iterates (a 2-cycle counts as converged).
@@ -675,22 +678,29 @@ def _with_adi(lti: Any) -> Any:
     return _lti(*mats)
 
 
-def _pymor_bt(lti: Any, order: int, spa: bool) -> tuple[Any, np.ndarray]:
+def _pymor_bt(lti: Any, order: int, spa: bool) -> tuple[control.StateSpace, np.ndarray,
+                                                      list[str]]:
     """Balanced truncation on low-rank Gramians; SPA as BT to the factors' numerical rank,
-    then dense singular perturbation (SLICOT ``AB09ND``) of that balanced model."""
+    then dense singular perturbation (SLICOT ``AB09ND``) of that balanced model. Above that
+    rank the model of the rank's order is returned, with a message (as the dense path does)."""
     from pymor.reductors.bt import BTReductor
 
     reductor = BTReductor(lti)
     hsv = lti.hsv()
-    rank = int(np.sum(hsv > hsv[0] * np.finfo(float).eps * lti.order))
-    if order >= rank:
-        raise ValueError(f"order must be below the numerical rank {rank} of the low-rank "
-                         f"Gramians of this model for bt/spa, got {order}")
+    rank = min(int(np.sum(hsv > hsv[0] * np.finfo(float).eps * lti.order)), lti.order - 1)
+    msgs = []
+    if order > rank:
+        msgs.append(f"{'spa' if spa else 'bt'}: the low-rank Gramians have numerical rank "
+                    f"{rank}, below the requested order {order} (the Hankel singular values "
+                    f"beyond are under the ADI tolerance); returning a model of order {rank}")
+        order = rank
     if not spa:
-        return lti_statespace(reductor.reduce(order, projection="bfsr")), hsv
-    balanced = lti_statespace(reductor.reduce(min(rank, lti.order - 1), projection="sr"))
+        return lti_statespace(reductor.reduce(order, projection="bfsr")), hsv, msgs
+    balanced = lti_statespace(reductor.reduce(rank, projection="sr"))
+    if order == rank:
+        return balanced, hsv, msgs
     part = tuple(np.asarray(getattr(balanced, k), float) for k in "ABCD")
-    return control.ss(*_spa_stable(part, order, "C")), hsv
+    return control.ss(*_spa_stable(part, order, "C")), hsv, msgs
 
 
 def lti_statespace(lti: Any) -> control.StateSpace:
@@ -812,7 +822,7 @@ def reduce_baseline(sys: Any, order: int, method: str, *, tol: float = 1e-8,
         lti = _lti(scipy.sparse.csc_array(a), np.asarray(ss.B, float), np.asarray(ss.C, float),
                    np.asarray(ss.D, float))
         red, info = _pymor_baseline(lti, order, method, tol, int(maxiter), seed)
-        if info.warnings:  # ADI did not converge (lightly damped): slycot's routines instead
+        if not info.adi_converged:  # lightly damped: slycot's routines instead
             return _dense_baseline(ss, order, method)
         red = control.ss(red.A, red.B, red.C, red.D, inputs=ss.input_labels,
                          outputs=ss.output_labels)
@@ -834,10 +844,12 @@ def _pymor_baseline(lti: Any, order: int, method: str, tol: float, maxiter: int,
             rom, msgs = _pymor_irka(lti, _irka_start(lti, order, rng), tol, maxiter)
             red, hsv = lti_statespace(rom), None
         else:
-            red, hsv = _pymor_bt(lti, order, spa=method == "spa")
-            msgs = _adi_converged(lti)
+            red, hsv, msgs = _pymor_bt(lti, order, spa=method == "spa")
+            adi = _adi_converged(lti)
+            msgs = adi + msgs
     return red, BaselineInfo(engine="pymor", hsv=hsv, warnings=msgs,
-                             error_bound=None if hsv is None else _bound(hsv, order))
+                             error_bound=None if hsv is None else _bound(hsv, red.nstates),
+                             adi_converged=None if hsv is None else not adi)
 
 
 def _dense_baseline(ss: control.StateSpace, order: int, method: str, **irka_options: Any
