@@ -260,7 +260,7 @@ def markdown(out: dict[str, Any], args: argparse.Namespace, command: str) -> str
         lines.append(f"| {c['algo']} | {c['engine']} | {c['build_s']:.2f} | "
                      f"{c['first_step_s']:.2f} | {1e3 * c['step_s']:.1f} | "
                      f"{c['cell_10k_s']:.0f} ({c['cell_10k']}) | "
-                     f"{c['cell_10k_s'] / CELL_TARGET_S:.2f} of it, {verdict} | {ratio} | "
+                     f"{c['cell_10k_s'] / CELL_TARGET_S:.1f}x the target, {verdict} | {ratio} | "
                      f"{note} | {c['learning_at_end']} / 100 | {c['load']:.2f} |")
     raw = out["raw"]
     lines += ["", (f"### dm_control `cartpole-balance`, one run learning ({args.dmc_steps} steps; "
