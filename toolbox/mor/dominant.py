@@ -9,12 +9,14 @@ so the clustering methods are given instead (``docs/mor.md``, "Large sparse mode
   eigenvectors (the left ones from the transposed solves of the same factors; for symmetric
   ``A`` and ``E`` they are the right ones), and the residues
   ``R_j = (C v_j)(w_j' B) / (w_j' E v_j)``. They are ranked by dominance ``|R_j| / |Re p_j|``.
-* **The original's step response** on the clustering grid by sparse implicit time stepping:
-  ``x = x_ss + z`` with the steady state ``A x_ss = -B u`` and ``E z' = A z``; Crank-Nicolson
-  on one factorisation of ``E - (h/2) A``, the first two grid steps as four backward-Euler half
-  steps with the same factors (Rannacher's start, which damps the stiff modes a unit step
-  excites). Second order; ``t`` is the dense path's grid: uniform, 2001 points over five time
-  constants of the slowest pole.
+* **The original's step response** on the clustering grid by sparse implicit time stepping
+  (the scheme chosen by :func:`choose_scheme`, its closed-form error on the dominant modes,
+  :func:`stepper_error`, subtracted):
+  ``x = x_ss + z`` with the steady state ``A x_ss = -B u`` and ``E z' = A z``: Crank-Nicolson
+  (its first interval in backward-Euler substeps, Rannacher's start, which damps the stiff
+  modes a unit step excites) or, for lightly damped models, the L-stable (3, 4) Pade
+  approximant of the matrix exponential in partial fractions; ``t`` is the dense path's grid:
+  uniform, 2001 points over five time constants of the slowest dominant pole.
 * **Clustering and numerators as for dense models** (:func:`toolbox.mor.hcpe.hcpe` on a
   :class:`LargePrepared` system): the units are the dominant poles, the least-squares and GA
   numerators are fitted to the true response, Pade numerators match the modal sum's moments,
@@ -285,6 +287,27 @@ def _amplification(scheme: str, sub: int, hp: np.ndarray, k: np.ndarray) -> np.n
     return out
 
 
+def stepper_error(poles: np.ndarray, R: np.ndarray, t: np.ndarray, scheme: str,
+                  sub: int) -> np.ndarray:
+    """The error a scheme makes on the modal sum of ``poles`` (units, residues ``R``),
+    ``(len(t), p, m)``: each mode ``(R_j / p_j) exp(p_j t)`` of the step response propagated by
+    the scheme's amplification factor instead of ``exp(p_j h)``, minus the exact mode.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 5, 11)
+    >>> e = stepper_error(np.array([-1.0 + 0j]), np.ones((1, 1, 1)), t, "cn", 1)
+    >>> e.shape, bool(np.abs(e).max() < 1e-2)
+    ((11, 1, 1), True)
+    """
+    h = t[1] - t[0]
+    w = np.where(poles.imag != 0, 2.0, 1.0)
+    c = R.reshape(len(poles), -1) / poles[:, None] * w[:, None]        # (j, q)
+    G = _amplification(scheme, sub, h * poles, np.arange(t.size))
+    err = np.real(np.einsum("kj,jq->kq", G - np.exp(np.outer(t, poles)), c))
+    return err.reshape((t.size,) + R.shape[1:])
+
+
 def step_error_estimate(poles: np.ndarray, R: np.ndarray, t: np.ndarray, scheme: str,
                         sub: int) -> float:
     """Relative RMS error of a scheme on the modal sum of ``poles`` (units, residues ``R``).
@@ -458,7 +481,8 @@ class DominantInfo:
         How the original's step response was computed: the scheme of
         :func:`step_response_sparse` and its substeps per grid interval.
     stepper_error : float
-        :func:`step_error_estimate` of that scheme on the dominant modes.
+        :func:`step_error_estimate` of that scheme on the dominant modes (an upper estimate:
+        that part of the error is then removed, :func:`stepper_error`).
     """
 
     n_states: int
@@ -536,7 +560,9 @@ def prepare_large(sys: object, *, t: object = None, n_poles: int = N_POLES,
     t_eig = time.perf_counter() - start
     t = default_time_grid(poles, n_points) if t is None else check_time_grid(t)
     scheme, sub, est = choose_scheme(poles, R, t)
-    y = step_response_sparse(s, t, scheme=scheme, substeps=sub)
+    # the scheme's error on the dominant modes is known in closed form: removed
+    y = step_response_sparse(s, t, scheme=scheme, substeps=sub) \
+        - stepper_error(poles, R, t, scheme, sub)
     t_step = time.perf_counter() - start - t_eig
     q = s.D.size
     units = np.concatenate([poles[poles.imag == 0], poles[poles.imag > 0]])
@@ -558,7 +584,8 @@ def prepare_large(sys: object, *, t: object = None, n_poles: int = N_POLES,
                         slowest=complex(units[np.argmin(-units.real)]),
                         seconds={"eigs": t_eig, "step": t_step,
                                  "total": time.perf_counter() - start},
-                        stepper=f"{scheme} x{sub}", stepper_error=est)
+                        stepper=f"{scheme} x{sub}, dominant-mode error removed",
+                        stepper_error=est)
     return LargePrepared(ss=dom, units=units, kept=np.zeros(0, dtype=complex), kept_ss=None,
                          t=t, y=y, y_kept=np.zeros_like(y), sparse=s, dominant=info,
                          _modal=(lam, Rl))
