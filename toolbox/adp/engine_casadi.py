@@ -5,10 +5,11 @@ once, as a *cycle function* ``cycle(ns, w, data) -> (w_next, need)`` against the
 of :mod:`toolbox.xp`. The eager engine runs it on batched torch tensors; this module traces it
 with CasADi for one run and builds from the trace:
 
-1. *chunks*: 1, 2, 4, ... cycles unrolled into one ``SX`` :class:`casadi.Function` each (common
-   subexpressions eliminated; :func:`chunk_sizes`), compiled to C with gcc when :data:`JIT` allows (the SX virtual
-   machine when it does not, or when the compiler fails);
-2. a *loop*: the chunks chained in an ``MX`` function, each behind a conditional that runs it only
+1. the *cycle*: one ``SX`` :class:`casadi.Function` (common subexpressions eliminated),
+   compiled to C by gcc and cached on disk (:func:`native`; CasADi's SX virtual machine where
+   that fails): about 2.7 times faster than the virtual machine on the ADHDP actor's cycle;
+2. a *loop*: chunks of 1, 1, 2, 4, 8, 8, ... cycles (:func:`chunk_sizes`) chained in an ``MX``
+   function, each chunk behind a conditional that runs it only
    while the run still needs cycles (the ``need`` of the chunk's last cycle): the early exit of
    the torch loop, per run, inside compiled code. A run whose error is below the tolerance takes
    no step, so its weights stay as they are and its later cycles would be no-ops too; the loop
@@ -35,9 +36,12 @@ Examples
 
 from __future__ import annotations
 
+import hashlib
 import os
+import subprocess
 import tempfile
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -52,10 +56,9 @@ ENGINES = ("casadi", "torch")
 ALGOS = ("adhdp", "hdp", "hdp-lambda", "nshdp", "grhdp")
 #: the longest compiled chunk (see :func:`chunk_sizes`)
 CHUNK = 8
-#: compile the chunks to C with gcc (``TOOLBOX_ADP_JIT=1``; measured: about 10 % less CPU a
-#: step for seconds of compiling per configuration, so off by default). A failed compile falls
-#: back to CasADi's SX virtual machine
-JIT = os.environ.get("TOOLBOX_ADP_JIT", "0") == "1"
+#: compile each loop's cycle to C with gcc (:func:`native`; ``TOOLBOX_ADP_JIT=0`` turns it off,
+#: and a failed compile falls back to CasADi's SX virtual machine)
+JIT = os.environ.get("TOOLBOX_ADP_JIT", "1") != "0"
 
 #: one cycle: ``(ns, w, data) -> (w_next, need)``, ``need`` 1 where the run stepped
 Cycle = Callable[[Any, Any, Sequence[Any]], tuple[Any, Any]]
@@ -77,20 +80,48 @@ def check_engine(engine: Any) -> None:
         raise ValueError(f"engine={engine!r} is not known; allowed: {', '.join(ENGINES)}")
 
 
-def _jit_options() -> dict[str, Any]:
-    return {"jit": True, "compiler": "shell", "jit_temp_suffix": True,
-            "jit_options": {"compiler": "gcc", "flags": ["-O1"], "verbose": False,
-                            "directory": tempfile.gettempdir() + os.sep}}
+def _cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "toolbox" / "adp-cycles"
 
 
-def _compile(name: str, inputs: list[ca.SX], outputs: list[ca.SX]) -> ca.Function:
-    """An SX function, compiled to C when :data:`JIT` allows and gcc succeeds."""
-    if JIT:
-        try:
-            return ca.Function(name, inputs, outputs, {"cse": True, **_jit_options()})
-        except RuntimeError:
-            pass
-    return ca.Function(name, inputs, outputs, {"cse": True})
+def native(fn: ca.Function) -> ca.Function:
+    """``fn`` compiled to C by gcc (-O2) and loaded, or ``fn`` itself where that fails.
+
+    The shared library is kept in ``$XDG_CACHE_HOME/toolbox/adp-cycles`` under the hash of the
+    generated source, so a configuration compiles once per machine, not once per process. The
+    compiled function computes what CasADi's virtual machine computes, in the same order
+    (``tests/test_adp_engine.py``); gcc is not asked to reassociate (no ``-ffast-math``).
+
+    Examples
+    --------
+    >>> x = ca.SX.sym("x")
+    >>> float(native(ca.Function("sq", [x], [x * x]))(3.0))
+    9.0
+    """
+    if not JIT:
+        return fn
+    try:
+        folder = _cache_dir()
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=folder) as tmp:
+            source = Path(tmp) / f"{fn.name()}.c"
+            cwd = os.getcwd()
+            os.chdir(tmp)
+            try:
+                fn.generate(source.name)
+            finally:
+                os.chdir(cwd)
+            digest = hashlib.sha1(source.read_bytes()).hexdigest()[:20]
+            lib = folder / f"{fn.name()}_{digest}.so"
+            if not lib.is_file():
+                built = Path(tmp) / lib.name
+                subprocess.run(["gcc", "-O2", "-fPIC", "-shared", str(source), "-o", str(built)],
+                               check=True, capture_output=True, timeout=600)
+                os.replace(built, lib)
+        return ca.external(fn.name(), str(lib))
+    except (OSError, RuntimeError, subprocess.SubprocessError):
+        return fn
 
 
 class CompiledLoop:
@@ -115,22 +146,27 @@ class CompiledLoop:
         # a column (r c, 1) holds a (r, c) matrix row-major: casadi reshapes column-major
         mats = [ca.reshape(d, c, r).T for d, (r, c) in zip(data, self.shapes)]
         w_next, need = cycle(CASADI, w.T, mats)
-        one = ca.Function("cycle", [w, *data], [w_next.T, need])
-        sizes = chunk_sizes(cycles, self.chunk)
-        chunks = {}
-        for k in sorted(set(sizes)):
-            wk, nk = w, ca.SX(0)
-            for _ in range(k):
-                wk, nk = one(wk, *data)
-            chunks[k] = _compile(f"chunk{k}", [w, *data], [wk, nk])
+        one = native(ca.Function("cycle", [w, *data], [w_next.T, need], {"cse": True}))
         wm = ca.MX.sym("w", n_w)
         dm = [ca.MX.sym(f"d{i}", r * c) for i, (r, c) in enumerate(self.shapes)]
         go = ca.MX.sym("go")
         skip = ca.Function("skip", [wm, *dm], [wm, ca.MX(0)])
+        chunks = {}
+        for k in sorted(set(chunk_sizes(cycles, self.chunk))):
+            wk, nk = wm, ca.MX(0)
+            for _ in range(k):
+                wk, nk = one(wk, *dm)
+            chunks[k] = ca.Function.if_else(f"maybe{k}", ca.Function(f"chunk{k}", [wm, *dm],
+                                                                     [wk, nk]), skip)
         wk, nk = wm, go
-        for k in sizes:
-            wk, nk = ca.Function.if_else(f"maybe{k}", chunks[k], skip)(nk, wk, *dm)
-        self._loop = ca.Function("loop", [wm, *dm, go], [wk])
+        for k in chunk_sizes(cycles, self.chunk):
+            wk, nk = chunks[k](nk, wk, *dm)
+        loop = ca.Function("loop", [wm, *dm, go], [wk])
+        # one packed input column per run, [w, data..., go]: one conversion per call
+        sizes = [n_w, *(r * c for r, c in self.shapes), 1]
+        z = ca.MX.sym("z", sum(sizes))
+        cuts = np.cumsum([0, *sizes]).tolist()
+        self._loop = ca.Function("packed", [z], [loop(*ca.vertsplit(z, cuts))])
 
     def _mapped(self, runs: int) -> ca.Function:
         if runs not in self._maps:
@@ -150,9 +186,10 @@ class CompiledLoop:
         runs = w.shape[0]
         if not self.cycles or not bool(candidates.any()):
             return w
-        cols = [np.ascontiguousarray(d.detach().reshape(runs, -1).numpy().T) for d in data]
-        go = candidates.detach().numpy().astype(np.float64)[None]
-        out = self._mapped(runs)(w.detach().reshape(runs, -1).numpy().T, *cols, go)
+        packed = np.concatenate([w.detach().numpy().reshape(runs, -1),
+                                 *(d.detach().numpy().reshape(runs, -1) for d in data),
+                                 candidates.numpy().reshape(runs, 1)], 1, dtype=np.float64)
+        out = self._mapped(runs)(packed.T)
         return torch.from_numpy(out.full().T.copy()).reshape(w.shape)
 
 
