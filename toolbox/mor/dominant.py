@@ -152,19 +152,6 @@ def as_sparse(sys: object, name: str = "sys") -> SparseSystem:
     return SparseSystem(A=A, B=B, C=C, D=D, E=E, name=str(name))
 
 
-def is_large(sys: object) -> bool:
-    """True for a sparse input (tuple, pyMOR model, object with sparse ``A``) or a model of
-    more than :data:`LARGE_STATES` states."""
-    if isinstance(sys, control.StateSpace):
-        return sys.nstates > LARGE_STATES
-    if isinstance(sys, control.TransferFunction):
-        return False
-    A = sys[0] if isinstance(sys, tuple) and sys else getattr(sys, "A", None)
-    if type(sys).__name__ == "LTIModel":
-        return True
-    return A is not None and (sp.issparse(A) or np.shape(A)[0] > LARGE_STATES)
-
-
 def dominant_poles(s: SparseSystem, k: int = N_POLES, *, sigma: float = 0.0
                    ) -> tuple[np.ndarray, np.ndarray]:
     """The ``k`` poles nearest ``sigma`` and their residues, most dominant first.
