@@ -11,6 +11,7 @@ discounted Riccati solution are ``tests/test_adp_lq.py`` (on the compiled engine
 from __future__ import annotations
 
 import argparse
+import shutil
 
 import casadi as ca
 import numpy as np
@@ -109,6 +110,26 @@ def test_compiled_actor_gradient_against_central_differences():
         wm[0, i] -= eps
         fd = (float(loss(wp)) - float(loss(wm))) / (2 * eps)
         assert grad[0, i] == pytest.approx(fd, rel=1e-5, abs=1e-10)
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="no C compiler on this machine")
+def test_the_cycle_compiled_to_c_gives_the_virtual_machines_numbers():
+    # reference: CasADi's SX virtual machine on the same cycle, the same data
+    agent = make_agent("nshdp", tasks.make("cartpole"), runs=1, seed=2)
+    gen = torch.Generator().manual_seed(3)
+    runs = 5
+    data = [torch.rand(runs, 1, 4, generator=gen, dtype=D) * 2 - 1,
+            agent.row("critic").expand(runs, -1, -1), agent.row("critic_lambda").expand(runs, -1, -1),
+            torch.full((runs, 1, 1), 0.3, dtype=D)]
+    w = agent.row("actor").expand(runs, -1, -1) + 0.1 * torch.rand(runs, 1, 30, generator=gen,
+                                                                   dtype=D)
+    loop = CompiledLoop(agent.actor_cycle, 30, [(1, 4), (1, 36), (1, 36), (1, 1)], cycles=100)
+    go = torch.tensor([True, True, False, True, True])
+    vm = loop.run(w, data, go)
+    loop.compile_native()
+    assert loop.native
+    np.testing.assert_array_equal(loop.run(w, data, go).numpy(), vm.numpy())
+    assert not torch.equal(vm, w)
 
 
 def test_an_unknown_engine_is_refused():

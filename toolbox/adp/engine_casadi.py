@@ -5,9 +5,10 @@ once, as a *cycle function* ``cycle(ns, w, data) -> (w_next, need)`` against the
 of :mod:`toolbox.xp`. The eager engine runs it on batched torch tensors; this module traces it
 with CasADi for one run and builds from the trace:
 
-1. the *cycle*: one ``SX`` :class:`casadi.Function` (common subexpressions eliminated),
-   compiled to C by gcc and cached on disk (:func:`native`; CasADi's SX virtual machine where
-   that fails): about 2.7 times faster than the virtual machine on the ADHDP actor's cycle;
+1. the *cycle*: one ``SX`` :class:`casadi.Function` (common subexpressions eliminated), run by
+   CasADi's virtual machine and, once the loop has been called :data:`NATIVE_AFTER` times,
+   compiled to C by gcc and cached on disk (:func:`native`; the virtual machine stays where gcc
+   fails): about 2.7 times faster on the ADHDP actor's cycle, and the same numbers;
 2. a *loop*: chunks of 1, 1, 2, 4, 8, 8, ... cycles (:func:`chunk_sizes`) chained in an ``MX``
    function, each chunk behind a conditional that runs it only
    while the run still needs cycles (the ``need`` of the chunk's last cycle): the early exit of
@@ -59,6 +60,9 @@ CHUNK = 8
 #: compile each loop's cycle to C with gcc (:func:`native`; ``TOOLBOX_ADP_JIT=0`` turns it off,
 #: and a failed compile falls back to CasADi's SX virtual machine)
 JIT = os.environ.get("TOOLBOX_ADP_JIT", "1") != "0"
+#: a loop runs its cycle as C from this call on: a short run (a test, a doctest) never waits for
+#: gcc, a long one (a table cell, a dm_control run) pays it once, against thousands of calls
+NATIVE_AFTER = 100
 
 #: one cycle: ``(ns, w, data) -> (w_next, need)``, ``need`` 1 where the run stepped
 Cycle = Callable[[Any, Any, Sequence[Any]], tuple[Any, Any]]
@@ -146,27 +150,39 @@ class CompiledLoop:
         # a column (r c, 1) holds a (r, c) matrix row-major: casadi reshapes column-major
         mats = [ca.reshape(d, c, r).T for d, (r, c) in zip(data, self.shapes)]
         w_next, need = cycle(CASADI, w.T, mats)
-        one = native(ca.Function("cycle", [w, *data], [w_next.T, need], {"cse": True}))
-        wm = ca.MX.sym("w", n_w)
+        self._one = ca.Function("cycle", [w, *data], [w_next.T, need], {"cse": True})
+        self._calls, self.native = 0, False
+        self._loop = self._build(self._one)
+
+    def _build(self, one: ca.Function) -> ca.Function:
+        """The loop of chunks of ``one`` behind per-run conditionals, on one packed input."""
+        wm = ca.MX.sym("w", self.n_w)
         dm = [ca.MX.sym(f"d{i}", r * c) for i, (r, c) in enumerate(self.shapes)]
         go = ca.MX.sym("go")
         skip = ca.Function("skip", [wm, *dm], [wm, ca.MX(0)])
         chunks = {}
-        for k in sorted(set(chunk_sizes(cycles, self.chunk))):
+        for k in sorted(set(chunk_sizes(self.cycles, self.chunk))):
             wk, nk = wm, ca.MX(0)
             for _ in range(k):
                 wk, nk = one(wk, *dm)
             chunks[k] = ca.Function.if_else(f"maybe{k}", ca.Function(f"chunk{k}", [wm, *dm],
                                                                      [wk, nk]), skip)
         wk, nk = wm, go
-        for k in chunk_sizes(cycles, self.chunk):
+        for k in chunk_sizes(self.cycles, self.chunk):
             wk, nk = chunks[k](nk, wk, *dm)
         loop = ca.Function("loop", [wm, *dm, go], [wk])
         # one packed input column per run, [w, data..., go]: one conversion per call
-        sizes = [n_w, *(r * c for r, c in self.shapes), 1]
+        sizes = [self.n_w, *(r * c for r, c in self.shapes), 1]
         z = ca.MX.sym("z", sum(sizes))
         cuts = np.cumsum([0, *sizes]).tolist()
-        self._loop = ca.Function("packed", [z], [loop(*ca.vertsplit(z, cuts))])
+        return ca.Function("packed", [z], [loop(*ca.vertsplit(z, cuts))])
+
+    def compile_native(self) -> None:
+        """Run the cycle as C from now on (:func:`native`; the same numbers, faster)."""
+        one = native(self._one)
+        self.native = one is not self._one
+        if self.native:
+            self._loop, self._maps = self._build(one), {}
 
     def _mapped(self, runs: int) -> ca.Function:
         if runs not in self._maps:
@@ -186,6 +202,9 @@ class CompiledLoop:
         runs = w.shape[0]
         if not self.cycles or not bool(candidates.any()):
             return w
+        self._calls += 1
+        if self._calls == NATIVE_AFTER and JIT:
+            self.compile_native()
         packed = np.concatenate([w.detach().numpy().reshape(runs, -1),
                                  *(d.detach().numpy().reshape(runs, -1) for d in data),
                                  candidates.numpy().reshape(runs, 1)], 1, dtype=np.float64)
