@@ -169,8 +169,8 @@ def register(subparsers: Any) -> None:
     train.add_argument("--engine", choices=("torch", "casadi"), default=None,
                        help="torch or casadi: value-gradient family, the same program eagerly in "
                        "torch or compiled by CasADi (default: casadi where the plant is traceable); "
-                       "adhdp, nshdp, grhdp, the internal cycles compiled and run only for the "
-                       "runs that need them (default: torch)")
+                       "HDP family, the same cycle functions compiled (default: casadi) or run "
+                       "eagerly in torch")
     train.add_argument("--json", action="store_true", help="print one JSON object")
     train.add_argument("--save", metavar="DIR", default=None,
                        help="save the trained agents into this folder (default: not saved)")
