@@ -243,3 +243,12 @@ def test_order_above_the_low_rank_gramians_rank_is_capped_with_a_warning():
     rank = int(np.sum(info.hsv > info.hsv[0] * np.finfo(float).eps * 150))
     assert red.nstates == rank < 60 and info.adi_converged
     assert info.error_bound == pytest.approx(2.0 * np.sum(info.hsv[rank:]), abs=1e-300)
+
+
+def test_ill_conditioned_e_stays_descriptor():
+    """A small model whose E has condition number 1e10 (> E_COND_MAX) is not inverted."""
+    a, b, c = heat(30)
+    e = sps.diags(np.r_[np.ones(29), 1e-10])
+    lti = large.as_system((a, b, c, None, e))
+    assert isinstance(lti, LTIModel) and lti.order == 30
+    assert abs(lti.E.matrix - e).max() == 0
