@@ -120,7 +120,8 @@ def reduce_model(sys: control.TransferFunction | control.StateSpace,
         (dense or ``scipy.sparse``) are taken as a pyMOR ``LTIModel``, a tuple
         ``(A, B, C[, D[, E]])``, a dict with those keys or a ``.mat``/``.npz`` file path
         (:func:`toolbox.mor.large.as_system`): up to 1000 states as the dense ``E^-1 A``
-        form, above with ``E`` kept, for ``bt``, ``spa`` and ``irka`` on pyMOR.
+        form, above with ``E`` kept: ``bt``, ``spa`` and ``irka`` on pyMOR, the clustering
+        methods on the dominant poles (:mod:`toolbox.mor.dominant`).
     order : int or sequence of int (list, tuple or 1-D array)
         Number of states of the reduced model, ``1 <= order < n``, for every method and for
         MIMO models too (unstable and imaginary-axis poles kept exactly count in it). A list
@@ -264,7 +265,7 @@ def _reduce_large(lti: Any, order: int | Sequence[int], method: str, full_output
     if method not in ("bt", "spa", "irka"):
         raise ValueError(f"method={method!r} needs a dense model of at most {large.DENSE_MAX} "
                          "states; for a larger sparse or descriptor model the allowed methods "
-                         "are 'bt', 'spa' and 'irka'")
+                         "are 'bt', 'spa', 'irka', 'hcpe' and 'euclid'")
     several = isinstance(order, (list, tuple, np.ndarray))
     orders = [check_order(o, lti.order) for o in (np.ravel(order).tolist() if several
                                                   else [order])]
