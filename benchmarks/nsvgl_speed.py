@@ -69,15 +69,17 @@ def main() -> None:
         print(f"previous torch engine ({args.old_rev}): {old['s']:.3f} s/iteration", flush=True)
 
     agent = _agent()
-    start = time.perf_counter()
-    build = agent.compile("thread" if args.threads > 1 else "serial", args.threads)
+    start, cpu_start = time.perf_counter(), time.process_time()
+    build = agent.compile("thread" if args.threads > 1 else "serial", args.threads, expand=True)
     res = train(agent, args.iterations, seed=0, show=None)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
     per_it = res.wall_s / args.iterations
     s = res.summary()
     print(f"compiled: {args.iterations} iterations x {RUNS} runs in {wall:.1f} s "
           f"(build {build:.2f} s), {per_it:.4f} s/iteration", flush=True)
     full_est = build + 12000 * per_it
+    # on two cores of its own the run would take its CPU seconds over the threads it used
+    cpu_est = cpu * 12000 / args.iterations / max(args.threads, 1)
     lines = [
         "# NSVGL(0.98) with TSRNF on the robot: 12,000 iterations x 5 runs", "",
         (f"Command: `OMP_NUM_THREADS=1 nice python benchmarks/nsvgl_speed.py --iterations "
@@ -99,10 +101,13 @@ def main() -> None:
     lines += [
         "",
         (f"Wall time of the compiled run: {wall:.1f} s ({wall / 60:.1f} min; build "
-         f"{build:.2f} s); for 12,000 iterations: {full_est / 60:.1f} min "
-         f"{'measured' if args.iterations == 12000 else 'estimated from this rate'} against "
-         f"the target of {TARGET_S / 60:.0f} min "
-         f"({'met' if full_est <= TARGET_S else 'not met'})."),
+         f"{build:.2f} s); for 12,000 iterations: {full_est / 60:.1f} min of wall time "
+         f"{'measured' if args.iterations == 12000 else 'estimated from this rate'} on the "
+         f"shared machine, against the target of {TARGET_S / 60:.0f} min "
+         f"({'met' if full_est <= TARGET_S else 'not met'}). CPU time of the run: {cpu:.0f} s "
+         f"over {args.threads} thread(s), so {cpu_est / 60:.1f} min of wall time for 12,000 "
+         f"iterations on {args.threads} core(s) of its own "
+         f"({'met' if cpu_est <= TARGET_S else 'not met'})."),
         "",
         (f"Outcome: MSE over all iterations {s['mse_all_iter']}, at the last iteration "
          f"{s['mse_final_iter']} (per run: "

@@ -4,7 +4,8 @@ learners were written once.
 
 For each learner (VGL(0.9), DHP, SNVGL(0.9), optimal torque, NSVGL(0.98)) and network (MLP, FNN,
 RNF, TSRNF), ``R = 5`` runs of 100-step iterations on the circle-tracking task (rho = 0.001), in
-the same run: the compiled program (build apart, then ``COMPILED`` iterations), the eager torch
+the same run: the compiled program (flattened, as :func:`toolbox.vgl.common.train` builds it for
+long runs; build apart, then ``COMPILED`` iterations), the eager torch
 runner (``EAGER`` iterations) and the previous code (``--old-rev``, exported from git into a
 temporary folder and run in a subprocess: its CasADi engine for VGL, DHP, SNVGL and optimal
 torque, its torch engine for NSVGL, which had no compiled path). Each after one warm-up
@@ -106,7 +107,7 @@ def new_seconds(algo: str, net: str, lam: float | None, runs: int, iterations: i
                 engine: str, threads: int = 1) -> tuple[float, float]:
     """Seconds per iteration of the current code on ``engine``, and the build seconds."""
     agent = _agent(algo, net, lam, runs)
-    build = agent.compile("thread" if threads > 1 else "serial", threads) \
+    build = agent.compile("thread" if threads > 1 else "serial", threads, expand=True) \
         if engine == "casadi" else 0.0
     train(agent, 1, seed=0, show=False, engine=engine)
     start = time.perf_counter()

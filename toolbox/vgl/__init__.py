@@ -1,14 +1,15 @@
-"""Value-gradient learning, batched over runs (torch): DHP, VGL(lambda), NSVGL(lambda),
-SNVGL(lambda) and paper III's critic-only optimal-torque learner.
+"""Value-gradient learning, batched over runs: DHP, VGL(lambda), NSVGL(lambda), SNVGL(lambda) and
+paper III's critic-only optimal-torque learner.
 
-One module per algorithm, each readable top to bottom with its config dataclass:
-:mod:`~toolbox.vgl.vgl` (Fairbank & Alonso's VGL(lambda), actor-critic), :mod:`~toolbox.vgl.dhp`
-(VGL(0)), :mod:`~toolbox.vgl.nsvgl` (paper VI: one-step and n-step critics, online),
-:mod:`~toolbox.vgl.snvgl` (paper VII: single critic, control from the optimality condition),
-:mod:`~toolbox.vgl.torque` (paper III). Shared: :mod:`~toolbox.vgl.common` (targets, losses,
-networks, the agent bases, the batched loop, divergence), :mod:`~toolbox.vgl.tasks` (plants with
-model Jacobians), :mod:`~toolbox.vgl.references` (computed-torque and LQR trackers),
-:mod:`~toolbox.vgl.io`.
+One module per algorithm, each written once against the array namespace of :mod:`toolbox.xp`
+with its config dataclass: :mod:`~toolbox.vgl.vgl` (Fairbank & Alonso's VGL(lambda),
+actor-critic), :mod:`~toolbox.vgl.dhp` (VGL(0)), :mod:`~toolbox.vgl.nsvgl` (paper VI: one-step
+and n-step critics, online), :mod:`~toolbox.vgl.snvgl` (paper VII: single critic, control from the
+optimality condition), :mod:`~toolbox.vgl.torque` (paper III). Shared: :mod:`~toolbox.vgl.common`
+(the agent template, the eager runner, the training loop, divergence),
+:mod:`~toolbox.vgl.engine_casadi` (the compiled runner, the default where the plant is
+traceable), :mod:`~toolbox.vgl.tasks` (plants), :mod:`~toolbox.vgl.references` (computed-torque
+and LQR trackers), :mod:`~toolbox.vgl.io`.
 
 Examples
 --------

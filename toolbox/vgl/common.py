@@ -49,6 +49,8 @@ MSE_EXPLODED = 1e8
 NETS = tuple(KINDS) + ("linear",)
 #: how an agent can be trained: the compiled CasADi program or eager torch (the same program)
 ENGINES = ("casadi", "torch")
+#: from this many iterations :func:`train` flattens the compiled program (its build pays off)
+EXPAND_FROM = 1000
 
 Params = dict[str, torch.Tensor]
 States = dict[str, Any]
@@ -517,9 +519,12 @@ class Agent:
         return torch.zeros(self.runs, 1, self.task.m, dtype=DTYPE) if d is None \
             else d.reshape(self.runs, 1, self.task.m)
 
-    def compile(self, parallelization: str = "serial", threads: int = 1) -> float:
+    def compile(self, parallelization: str = "serial", threads: int = 1,
+                expand: bool = False) -> float:
         """Build the compiled program now (runs mapped ``parallelization``, ``"serial"`` or
-        ``"thread"`` with ``threads``) and train on it; returns the seconds the build took.
+        ``"thread"`` with ``threads``; ``expand``: one flat function, see
+        :class:`~toolbox.vgl.engine_casadi.CompiledProgram`) and train on it; returns the
+        seconds the build took.
 
         Examples
         --------
@@ -529,7 +534,7 @@ class Agent:
         (True, 'casadi')
         """
         set_engine(self, "casadi")
-        self._compiled = engine_casadi.compile_program(self, parallelization, threads)
+        self._compiled = engine_casadi.compile_program(self, parallelization, threads, expand)
         return self._compiled.build_s
 
     def iteration(self, x0: torch.Tensor, rate: torch.Tensor) -> IterationLog:
@@ -841,7 +846,8 @@ def train(agent: Agent, iterations: int, *, seed: int = 0, show: bool | None = N
     ``config.horizon`` steps each), detecting divergence per run.
 
     ``engine`` (:func:`set_engine`): ``"casadi"`` (the default wherever the plant can be
-    traced: the compiled program, built at the first iteration and kept by the agent) or
+    traced: the compiled program, built at the first call and kept by the agent, flattened
+    from :data:`EXPAND_FROM` iterations on) or
     ``"torch"`` (the same program, eagerly). A run whose weights become non-finite or exceed
     :data:`EXPLODED`, or whose trajectory's mean squared error is non-finite or exceeds
     :data:`MSE_EXPLODED`, is retired (see :meth:`Agent.retire`): counted, reported in
@@ -857,6 +863,8 @@ def train(agent: Agent, iterations: int, *, seed: int = 0, show: bool | None = N
     """
     check_positive("iterations", iterations, integer=True)
     set_engine(agent, engine)
+    if agent.engine == "casadi" and agent._compiled is None:
+        agent.compile(expand=iterations >= EXPAND_FROM)
     config, task = agent.config, agent.task
     gen = torch.Generator().manual_seed(int(seed) + 7919)
     mse = np.full((agent.runs, iterations), np.nan)

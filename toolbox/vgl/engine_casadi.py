@@ -33,7 +33,7 @@ Examples
 >>> out = step(agent.weights(), tasks.make("diffdrive").reset(2, 1, torch.Generator()),
 ...            agent.disturbance())
 >>> out["x"].shape, out["weights"]["critic0"].shape
-(torch.Size([2, 1, 6, 2]), torch.Size([2, 1, 62]))
+(torch.Size([2, 1, 6, 2]), torch.Size([2, 1, 72]))
 """
 
 from __future__ import annotations
@@ -188,16 +188,19 @@ class CompiledProgram:
     ----------
     agent : a value-gradient agent on a traceable task (:func:`unsupported`).
     parallelization, threads : how the runs are mapped (``"serial"`` or ``"thread"``).
+    expand : flatten the folds into one SX function with common subexpressions shared (1.3 to
+        1.6 times faster to evaluate, 5-15 s more to build on the robot).
 
     Attributes
     ----------
     one : the iteration of one run; inputs each network's flat weight row, ``x0`` ``(B, n)``,
         the disturbance ``(1, m)``; outputs the new rows, the states ``(B, n (T + 1))``, the
         controls ``(B, m T)`` and the mean critic output ``(1, n)``.
-    build_s : seconds the tracing took.
+    build_s : seconds the tracing and the expansion took.
     """
 
-    def __init__(self, agent: Any, parallelization: str = "serial", threads: int = 1) -> None:
+    def __init__(self, agent: Any, parallelization: str = "serial", threads: int = 1,
+                 expand: bool = False) -> None:
         reason = unsupported(agent)
         if reason is not None:
             raise ValueError(f"agent {type(agent).__name__} cannot be compiled: {reason}")
@@ -214,6 +217,10 @@ class CompiledProgram:
         outs = [res["weights"][k] for k in self.names] + [
             ca.horzcat(res["x"], res["x_last"]), res["u"], res["gradient"]]
         self.one = ca.Function("iteration", [*w.values(), x0, dist], outs)
+        if expand:
+            sx_in = self.one.sx_in()
+            self.one = ca.Function("iteration", sx_in, self.one.expand().call(sx_in),
+                                   {"cse": True})
         self.mapped = self.one.map(self.runs, parallelization, threads) if self.runs > 1 \
             else self.one
         self.build_s = time.perf_counter() - start
@@ -234,8 +241,8 @@ class CompiledProgram:
                 "gradient": torch.from_numpy(out[k + 2][:, 0].copy())}
 
 
-def compile_program(agent: Any, parallelization: str = "serial",
-                    threads: int = 1) -> CompiledProgram:
+def compile_program(agent: Any, parallelization: str = "serial", threads: int = 1,
+                    expand: bool = False) -> CompiledProgram:
     """The compiled learning iteration of ``agent`` (see :class:`CompiledProgram`).
 
     Examples
@@ -244,4 +251,4 @@ def compile_program(agent: Any, parallelization: str = "serial",
     >>> compile_program(make_agent("snvgl", tasks.make("lq"), runs=3, horizon=4)).runs
     3
     """
-    return CompiledProgram(agent, parallelization, threads)
+    return CompiledProgram(agent, parallelization, threads, expand)

@@ -25,7 +25,7 @@ import torch
 from toolbox import base
 from toolbox.vgl import make_agent, tasks
 from toolbox.vgl import references as refs
-from toolbox.vgl.common import TrainResult, train
+from toolbox.vgl.common import EXPAND_FROM, TrainResult, train
 
 
 @dataclass(frozen=True)
@@ -258,7 +258,7 @@ def paper7_cell(net: str, algo: str, theta: bool, *, rho: float = 0.001, runs: i
     task = tasks.make("diffdrive", rho=rho)
     agent = make_agent(algo, task, runs=runs, seed=seed, net=net, lam=lam,
                        net_options={"theta": theta})
-    build_s = agent.compile() if engine == "casadi" else 0.0
+    build_s = agent.compile(expand=iterations >= EXPAND_FROM) if engine == "casadi" else 0.0
     res = train(agent, iterations, seed=seed, show=False, engine=engine)
     s = res.summary()
     step = CURVE_EVERY if iterations >= 10 * CURVE_EVERY else 1
