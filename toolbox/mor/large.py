@@ -323,7 +323,8 @@ def as_lti(obj: object, *, name: str = "sys") -> Any:
     return LTIModel.from_matrices(*(mats.get(k) for k in KEYS))
 
 
-def as_system(obj: object, *, name: str = "sys", dense_max: int = DENSE_MAX) -> Any:
+def as_system(obj: object, *, name: str = "sys", dense_max: float = DENSE_MAX,
+              e_cond_max: float = E_COND_MAX) -> Any:
     """Validate a matrix input and choose its path: a dense ``control.StateSpace`` or a pyMOR
     ``LTIModel``.
 
@@ -335,13 +336,15 @@ def as_system(obj: object, *, name: str = "sys", dense_max: int = DENSE_MAX) -> 
         How error messages name the argument.
     dense_max : int
         Largest order converted to a dense ``StateSpace`` (default :data:`DENSE_MAX`).
+    e_cond_max : float
+        Largest condition number of ``E`` inverted for the dense form (default
+        :data:`E_COND_MAX`).
 
     Returns
     -------
     control.StateSpace or pymor.models.iosys.LTIModel
         A ``StateSpace`` ``(E^-1 A, E^-1 B, C, D)`` when ``n <= dense_max`` and ``E`` is absent
-        or has a condition number at most :data:`E_COND_MAX`, else an ``LTIModel`` keeping
-        ``E``.
+        or has a condition number at most ``e_cond_max``, else an ``LTIModel`` keeping ``E``.
 
     Raises
     ------
@@ -363,7 +366,7 @@ def as_system(obj: object, *, name: str = "sys", dense_max: int = DENSE_MAX) -> 
 
     mats, cond = _validated(_collect(obj, name), name)
     n = mats["A"].shape[0]
-    if n > dense_max or (cond is not None and cond > E_COND_MAX):
+    if n > dense_max or (cond is not None and cond > e_cond_max):
         if _is_lti(obj):
             return obj
         return LTIModel.from_matrices(*(mats.get(k) for k in KEYS))

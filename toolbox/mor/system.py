@@ -68,14 +68,16 @@ def as_statespace(sys: object, name: str = "sys") -> control.StateSpace:
 
 def from_arrays(A: object, B: object, C: object, D: object = None, E: object = None, *,
                 name: str = "sys") -> control.StateSpace:
-    """A validated ``control.StateSpace`` from matrices, descriptor form ``E x' = A x + B u``
-    included.
+    """A validated dense ``control.StateSpace`` from matrices, descriptor form
+    ``E x' = A x + B u`` included.
 
-    Every matrix must be real and finite (complex entries are refused, not cast). An
-    invertible ``E`` gives the equivalent standard system ``(E^-1 A, E^-1 B, C, D)``, which
-    has the same transfer function ``C (sE - A)^-1 B + D``. A singular ``E`` (algebraic
-    equations, infinite or impulsive modes) is refused: eliminate the algebraic states first
-    so that ``E`` is invertible.
+    Every matrix (a NumPy array or a ``scipy.sparse`` matrix) must be real and finite (complex
+    entries are refused, not cast), with consistent shapes. An invertible ``E`` gives the
+    equivalent standard system ``(E^-1 A, E^-1 B, C, D)``, which has the same transfer function
+    ``C (sE - A)^-1 B + D``. A singular ``E`` (algebraic equations, infinite or impulsive
+    modes) is refused: eliminate the algebraic states first so that ``E`` is invertible. The
+    checks are :func:`toolbox.mor.large.as_system`'s; that function also keeps large or
+    ill-conditioned models sparse and in descriptor form.
 
     Examples
     --------
@@ -84,41 +86,10 @@ def from_arrays(A: object, B: object, C: object, D: object = None, E: object = N
     >>> ss.A.tolist(), ss.B.tolist()
     ([[-1.0]], [[1.0]])
     """
-    mats = {}
-    for key, value in (("A", A), ("B", B), ("C", C), ("D", D), ("E", E)):
-        if value is None:
-            continue
-        arr = np.asarray(value)
-        if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
-            raise TypeError(f"{name}: matrix {key} must be numeric, got dtype {arr.dtype}")
-        if np.iscomplexobj(arr) and np.any(arr.imag != 0):
-            raise ValueError(f"{name}: matrix {key} is complex; only real systems can be "
-                             "reduced")
-        arr = np.atleast_2d(np.real(arr).astype(float))
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name}: matrix {key} has NaN or Inf entries; all entries must "
-                             "be finite")
-        mats[key] = arr
-    a, b, c = mats["A"], mats["B"], mats["C"]
-    n = a.shape[0]
-    if a.shape != (n, n) or b.shape[0] != n or c.shape[1] != n:
-        raise ValueError(f"{name}: inconsistent shapes A {a.shape}, B {b.shape}, C {c.shape}; "
-                         "need A (n, n), B (n, m), C (p, n)")
-    d = mats.get("D", np.zeros((c.shape[0], b.shape[1])))
-    if d.shape != (c.shape[0], b.shape[1]):
-        raise ValueError(f"{name}: D has shape {d.shape}, need {(c.shape[0], b.shape[1])}")
-    if "E" in mats:
-        e = mats["E"]
-        if e.shape != (n, n):
-            raise ValueError(f"{name}: E has shape {e.shape}, need {(n, n)} like A")
-        rank = np.linalg.matrix_rank(e)
-        if rank < n:
-            raise ValueError(f"{name}: the descriptor matrix E is singular (rank {rank} < {n}): "
-                             "the model has algebraic equations; eliminate the algebraic "
-                             "states (solve their equations and substitute) so that E is "
-                             "invertible, then pass A, B, C, D (and E)")
-        a, b = np.linalg.solve(e, a), np.linalg.solve(e, b)
-    return control.ss(a, b, c, d)
+    from toolbox.mor import large
+
+    mats = {k: v for k, v in zip("ABCDE", (A, B, C, D, E)) if v is not None}
+    return large.as_system(mats, name=name, dense_max=np.inf, e_cond_max=np.inf)
 
 
 def d2c(sys: control.StateSpace) -> control.StateSpace:
