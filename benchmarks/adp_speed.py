@@ -43,6 +43,8 @@ def main() -> None:
     rate1, rate100 = args.steps / one, 100 * args.steps / batch
     rate_loop = args.loop * args.steps / loop
     lines = [f"# ADP batching speed ({args.algo}, cart-pole, {args.steps} steps, 1 thread)", "",
+             (f"Written by `python benchmarks/adp_speed.py --algo {args.algo} --steps "
+              f"{args.steps} --loop {args.loop}`."), "",
              "| setting | run-steps/s |", "|---|---|",
              f"| 1 run | {rate1:.0f} |", f"| 100 runs batched | {rate100:.0f} |",
              f"| loop of {args.loop} single runs | {rate_loop:.0f} |", "",

@@ -23,16 +23,16 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import time  # noqa: E402
+import time
 
-import control  # noqa: E402
-import numpy as np  # noqa: E402
-import scipy.linalg as sla  # noqa: E402
+import control
+import numpy as np
+import scipy.linalg as sla
+from toolbox.models import lti_benchmarks
 
-from toolbox.models import lti_benchmarks  # noqa: E402
-from toolbox.mor.baselines import balanced_truncation  # noqa: E402
-from toolbox.mor.hcpe import hcpe  # noqa: E402
-from toolbox.mor.timedomain import step_mse  # noqa: E402
+from toolbox.mor.baselines import balanced_truncation
+from toolbox.mor.hcpe import hcpe
+from toolbox.mor.timedomain import step_mse
 
 
 def penzl() -> control.StateSpace:
@@ -98,6 +98,8 @@ def main() -> int:
         print(json.dumps(summary, default=float))
         return 0
     lines = ["# HC-PE speed (single-threaded BLAS; CPU seconds, best of runs)", "",
+             f"Written by `OMP_NUM_THREADS=1 python benchmarks/mor_speed.py --seed {args.seed}`.",
+             "",
              "| case | n | CPU s | wall s | target s | BT CPU s | ratio to BT | HC-PE MSE | BT MSE |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -107,8 +109,8 @@ def main() -> int:
                      f"{r['target_s']:.0f} | {r['bt_cpu_s']:.2f} | {r['ratio_to_bt']:.1f} | "
                      f"{mse:.3e} | {bmse:.3e} |")
     lines += ["", f"LS time grows as n^{slope:.2f} over n = 50..1006 (log-log fit).", "",
-              "MSE columns: step-response MSE at the reported order (building: order 6 on "
-              "t = 0..20 s, 2001 points; others: order 10 on the default grid)."]
+              ("MSE columns: step-response MSE at the reported order (building: order 6 on "
+               "t = 0..20 s, 2001 points; others: order 10 on the default grid).")]
     text = "\n".join(lines)
     print(text)
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)

@@ -26,7 +26,8 @@ def write_report(res: mor_paper1.Paper1Result, plants: reduced_plants.Result,
     """Write the demo summary as Markdown."""
     n6 = res.numbers["building_order6"]
     lines = ["# toolbox demo: model order reduction (paper I)", "",
-             (f"Run time {res.wall_s:.1f} s. Step responses on t = 0..20 s, 2001 points "
+             (f"Written by `toolbox demo` (`make demo`). Run time {res.wall_s:.1f} s. Step "
+              "responses on t = 0..20 s, 2001 points "
               "(building) and t = 0..20 s, 4001 points (G8, G10)."), "",
              "## Building model, order 6 (seed Fig. 12)", "",
              res.tables["building_order6"], "",
