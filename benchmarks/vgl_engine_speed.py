@@ -125,14 +125,18 @@ def main() -> None:
     """Measure, print the table, write ``reports/vgl_engine_speed.md``."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--old-rev", default=OLD_REV)
+    parser.add_argument("--nets", default=",".join(NETS), help="comma-separated networks")
+    parser.add_argument("--learners", default=",".join(a for a, _ in LEARNERS),
+                        help="comma-separated learners")
     args = parser.parse_args()
+    nets, chosen = args.nets.split(","), args.learners.split(",")
     torch.set_num_threads(1)
     start_load = load_line()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         have_old = export_old(args.old_rev, Path(tmp))
-        for algo, lam in LEARNERS:
-            for net in NETS:
+        for algo, lam in [(a, lam) for a, lam in LEARNERS if a in chosen]:
+            for net in nets:
                 comp, build = new_seconds(algo, net, lam, RUNS, COMPILED, "casadi")
                 eager, _ = new_seconds(algo, net, lam, RUNS, EAGER, "torch")
                 old = old_seconds(Path(tmp), algo, net, lam, RUNS, OLD) if have_old else None
@@ -143,8 +147,9 @@ def main() -> None:
     lines = [
         "# Value-gradient learners: the compiled program, the eager runner, the previous code",
         "",
-        (f"Command: `OMP_NUM_THREADS=1 nice python benchmarks/vgl_engine_speed.py` "
-         f"(`--old-rev {args.old_rev}`)."), "",
+        (f"Command: `{'TOOLBOX_FAST=1 ' if FAST else ''}OMP_NUM_THREADS=1 nice python "
+         f"benchmarks/vgl_engine_speed.py --old-rev {args.old_rev} --nets {args.nets} "
+         f"--learners {args.learners}`."), "",
         (f"{platform.processor() or platform.machine()}, {os.cpu_count()} logical cores shared "
          f"with other jobs ({start_load} at the start, {load_line()} at the end), one thread. "
          f"Robot circle tracking (rho = 0.001), R = {RUNS} runs, 100 steps per iteration; "
