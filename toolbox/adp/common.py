@@ -370,8 +370,8 @@ class OnlineLearner(Agent):
     """The template of the on-line HDP learners: networks, rates, and loops of cycle functions.
 
     A learner overrides :meth:`build` (its networks), optionally :meth:`setup` (buffers), and
-    writes ``learn`` from :meth:`loop` calls and batched torch code between them. Subclasses set
-    ``config`` fields ``engine`` (see :class:`OnlineTraining`).
+    writes ``learn`` from :meth:`loop` calls and batched torch code between them. The config's
+    ``engine`` field picks how the loops run (see :class:`OnlineTraining`).
 
     Parameters
     ----------
@@ -430,14 +430,3 @@ class OnlineLearner(Agent):
             shapes = [tuple(d.shape[1:]) for d in data]
             w = compiled_loop(key, cycle, w.shape[-1], shapes, cycles).run(w, data, candidates)
         self.params[net] = self.nets[net].unflat(w)
-
-
-def column(mask: torch.Tensor) -> torch.Tensor:
-    """A ``(R,)`` mask as a float ``(R, 1, 1)`` multiplier.
-
-    Examples
-    --------
-    >>> column(torch.tensor([True, False])).shape
-    torch.Size([2, 1, 1])
-    """
-    return mask.to(DTYPE).view(-1, 1, 1)
