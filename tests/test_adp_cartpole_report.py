@@ -2,19 +2,24 @@
 
 The curves are drawn from the saved 100-run cells in ``reports/data/adp_cartpole/``; the
 percentage learned by the last trial must be the cell's success rate, and the mean trial read off
-the curve's steps must be the cell's mean trials, computed from the per-run trial counts.
+the curve's steps must be the cell's mean trials, computed from the per-run trial counts. A small
+real run checks the report's success rate against the one its trial lengths give, and the twin
+comparison of two different cells is checked against Fisher's test summed by hand.
 """
 
 from __future__ import annotations
 
 import json
+from math import comb
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from toolbox.adp import make_agent, runner, tasks
 from toolbox.experiments.adp_cartpole import (
     main,
+    markdown_table,
     plot_success_curves,
     pooled_table,
     success_curve,
@@ -68,15 +73,55 @@ def test_seeds_that_are_not_integers_are_refused(capsys):
     assert "--seeds" in capsys.readouterr().err
 
 
-def test_a_cell_compared_with_itself_gives_its_own_numbers_and_p_one():
-    row = json.loads(CELLS[0].read_text())
-    line = twin_comparison([row], [row]).splitlines()[2].split("|")
-    rate, trials, diverged = (v.strip() for v in line[3].split("/"))
-    assert float(rate) == pytest.approx(row["success_rate"], abs=0.5)
-    assert float(trials.split("(")[0]) == pytest.approx(row["mean_trials"], abs=0.05)
-    assert int(diverged) == row["diverged"]
-    assert line[3] == line[4]
-    assert float(line[5]) == float(line[6]) == 1.0
+def _fisher_two_sided(a: int, n_a: int, b: int, n_b: int) -> float:
+    """Fisher's exact two-sided p-value summed from the hypergeometric law by hand."""
+    won, n = a + b, n_a + n_b
+
+    def prob(k: int) -> float:
+        return comb(n_a, k) * comb(n_b, won - k) / comb(n, won)
+
+    p_seen = prob(a)
+    ks = range(max(0, won - n_b), min(won, n_a) + 1)
+    return min(1.0, sum(prob(k) for k in ks if prob(k) <= p_seen * (1 + 1e-7)))
+
+
+def test_two_different_cells_compared_give_their_own_rates_and_fisher_p():
+    analytic = json.loads(next(Path("reports/data/adp_cartpole").glob(
+        "cartpole_adhdp_none_s0_r100_*.json")).read_text())
+    mjcf = json.loads(next(Path("reports/data/adp_cartpole_mjcf").glob(
+        "mjcf:cartpole_adhdp_none_*.json")).read_text())
+    line = twin_comparison([analytic], [mjcf]).splitlines()[2].split("|")
+    won = [sum(r["success"]) for r in (analytic, mjcf)]
+    for col, row, w in zip((3, 4), (analytic, mjcf), won):
+        assert float(line[col].split("/")[0]) == pytest.approx(100 * w / len(row["success"]),
+                                                               abs=0.5)
+    assert won[0] != won[1]  # two different cells, not one compared with itself
+    p = _fisher_two_sided(won[0], len(analytic["success"]), won[1], len(mjcf["success"]))
+    assert float(line[5]) == pytest.approx(p, abs=0.005)
+    assert p < 1.0
+
+
+def test_a_real_run_gives_the_success_rate_its_trial_lengths_give():
+    """A small real training (6 runs, trials of 100 steps, at most 3 trials): the success rate
+    re-derived from the lengths of the trials the runs played must be what the saved-cell row
+    (``run_cell``'s form) and the report's tables show."""
+    runs, success_steps, max_trials = 6, 100, 3
+    task = tasks.make("cartpole")
+    agent = make_agent("adhdp", task, runs=runs, seed=0)
+    res = runner.train(agent, task, runs=runs, seed=0, success_steps=success_steps,
+                       max_trials=max_trials, progress_bar=False)
+    row = {"cell": {"seed": 0}, "algo": "adhdp", "noise": "none", **res.summary()}
+    won = [any(n >= success_steps for n in steps[:max_trials]) for steps in res.trial_steps]
+    rate = 100 * sum(won) / runs
+    assert 0 < sum(won) < runs  # the check is only meaningful with both outcomes
+    first = [next(k + 1 for k, n in enumerate(steps) if n >= success_steps)
+             for steps, ok in zip(res.trial_steps, won) if ok]
+    assert row["success_rate"] == pytest.approx(rate)
+    assert success_curve(row, max_trials)[-1] == pytest.approx(rate)
+    assert float(markdown_table([row]).splitlines()[2].split("|")[3]) == round(rate)
+    pooled = pooled_table([row]).splitlines()[2].split("|")
+    assert float(pooled[5]) == round(rate)
+    assert float(pooled[6].split("[")[0]) == pytest.approx(np.mean(first), abs=0.05)
 
 
 def test_the_mjcf_cells_are_found_under_the_table_keys():
