@@ -428,7 +428,8 @@ def write_report(path: Path | None = None, b: Budget | None = None) -> Path:
     table = paper7_table(b)
     t2 = time.perf_counter() - start - t1
     nl = nonlinear_experiment(b)
-    fig = figure_mse(nl, None, "nonlinear 2-state system (Dierks et al. 2009)")
+    fig = figure_mse(nl, None, "nonlinear 2-state system (Zhang, Wei & Luo 2008)")
+    fig.axes[0].set_xlabel("iteration (one trajectory of 30 steps)")
     fig.axes[0].set_ylabel("MSE of the states")
     fig.savefig(figs / "vgl_nonlinear.png", dpi=110)
     plt.close(fig)
