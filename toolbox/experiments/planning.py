@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from toolbox.mazes import train
+from toolbox.mazes import TabularConfig, train
 from toolbox.planning.arena import ArenaRun, arena_grid, plan_arena, random_starts
 from toolbox.planning.dyna import DynaConfig, converged_at, run
 
@@ -302,6 +302,13 @@ def report(ex: dict[str, Any], le: dict[str, Any], sh: dict[str, Any], ar: dict[
     add("\nThe epsilon-greedy learners still explore in the last episodes (rate 0.95^39 = 0.14 "
         "in episode 40), so no run of theirs takes a shortest path in every late episode; the "
         "last column shows whether their greedy policy has found one.")
+    add(f"\nPlanning budgets differ: Dyna-HDP runs {DynaConfig().planning_steps} planning steps "
+        f"per real move, Dyna-Q {TabularConfig().planning_steps} per real step (their defaults, "
+        "`DynaConfig.planning_steps` and `TabularConfig.planning_steps`). Dyna-HDP here is "
+        "tabular on the grid (a table V(s) as critic, the table of tried rules as the model, the "
+        "exact look-ahead maximiser as actor), where the seed's Dyna-HDP has critic, action and "
+        "model networks on the nine sensor readings, the relative angle and the relative "
+        "distance to the goal (`docs/departures.md` section 6).")
     add(f"\n![plan_learners](figures/{Path(le['figure']).name})\n")
     add(f"### Shared experience: 1, 2 and 5 robots, one model (Figs. 10-14), {runs} runs\n")
     add("| robots | robot 0: first episode steps | robot 0: steps over all episodes | robot 0: "
@@ -454,8 +461,13 @@ def main(argv: list[str] | None = None) -> int:
     section = report(got["exploration"], got["learners"], got["sharing"], got["arena"]["ar"],
                      got["arena"]["se"], **kws["sharing"])
     mazes = reports / "planning_mazes.part.md"
-    (reports / "planning.md").write_text((mazes.read_text() + "\n" if mazes.exists() else "")
-                                         + section)
+    written = ("Written by `python -m toolbox.experiments.planning --stage report` (section 2, "
+               "from `reports/planning_<stage>.json`) with section 1 from "
+               "`reports/planning_mazes.part.md`, which `python -m toolbox.experiments.mazes` "
+               "writes.\n\n")
+    title, gap, maze_part = (mazes.read_text() if mazes.exists() else "").partition("\n\n")
+    (reports / "planning.md").write_text(title + gap + written + maze_part
+                                         + ("\n" if maze_part else "") + section)
     print(section)
     return 0
 
