@@ -96,7 +96,9 @@ def engines(algo: str, task: Any) -> list[tuple[str, dict[str, Any]]]:
 
 def timed_train(agent: Any, task: Any, *, runs: int, seed: int, steps: int,
                 **train_options: Any) -> dict[str, Any]:
-    """Train for ``steps`` batched steps; the first step's time apart from the others'."""
+    """Train for ``steps`` batched steps: the first step's time, the mean step after it, and the
+    mean step over the second half (``tail_step_s``: past one-off costs such as a compilation
+    done on some later call)."""
     from toolbox.adp import runner
 
     marks: list[float] = []
@@ -107,8 +109,11 @@ def timed_train(agent: Any, task: Any, *, runs: int, seed: int, steps: int,
     wall = time.perf_counter() - start
     first = marks[0] - start
     rest = (marks[-1] - marks[0]) / max(len(marks) - 1, 1)
+    half = len(marks) // 2
+    tail = (marks[-1] - marks[half]) / max(len(marks) - 1 - half, 1)
     unfinished = res.unfinished if res.unfinished is not None else np.zeros(runs, dtype=bool)
-    return {"wall_s": wall, "first_step_s": first, "step_s": rest, "steps": res.steps,
+    return {"wall_s": wall, "first_step_s": first, "step_s": rest, "tail_step_s": tail,
+            "steps": res.steps,
             "learning_at_end": int(unfinished.sum()), "succeeded": int(res.success.sum())}
 
 
@@ -125,7 +130,7 @@ def cartpole_cell(algo: str, options: dict[str, Any], steps: int, seed: int) -> 
                       max_trials=1000)
     total = build + out["wall_s"]
     cell = (total if out["steps"] >= CELL_STEPS
-            else build + out["first_step_s"] + out["step_s"] * (CELL_STEPS - 1))
+            else total + out["tail_step_s"] * (CELL_STEPS - out["steps"]))
     return out | {"build_s": build, "total_s": total, "cell_10k_s": cell,
                   "cell_10k": "measured" if out["steps"] >= CELL_STEPS else "extrapolated",
                   "load": before, "load_end": load()}
@@ -162,7 +167,7 @@ def dmc_learning(algo: str, options: dict[str, Any], runs: int, steps: int,
     return out | {"build_s": build, "runs": runs,
                   "steps_per_s": out["steps"] / out["wall_s"],
                   "run_steps_per_s": per_run_steps / out["wall_s"],
-                  "steady_run_steps_per_s": runs / out["step_s"], "load": before,
+                  "steady_run_steps_per_s": runs / out["tail_step_s"], "load": before,
                   "load_end": load()}
 
 
@@ -235,17 +240,19 @@ def markdown(out: dict[str, Any], args: argparse.Namespace, command: str) -> str
             "cores shared with other work: compare ratios, not rates; torch on one thread)."
             + source)
     extrapolation = ("measured." if args.full else
-                     "**extrapolated** as build + first step + mean step x 9,999 (the first "
-                     "steps, with all 100 runs learning, cost the most for the on-line "
-                     "learners, so this likely over-estimates; HDP(lambda) learns at the end of "
-                     "each trial, so its cost per step follows the trial lengths; `--full` "
-                     "measures it).")
+                     "**extrapolated** as the measured time (build and every step, so one-off "
+                     "costs such as compilation count once) + the mean step of the second half "
+                     "x the steps left (the first steps, with all 100 runs learning, cost the "
+                     "most for the on-line learners, so this likely over-estimates; HDP(lambda) "
+                     "learns at the end of each trial, so its cost per step follows the trial "
+                     "lengths; `--full` measures it).")
     lines = [f"## {args.tag}", "", head, "",
              (f"### 100-run cart-pole cell ({steps} batched steps measured; target: "
              f"{CELL_STEPS:,} steps <= {CELL_TARGET_S:.0f} s)"), "",
              "Build: the agent (and any compilation done then); first step: the first batched "
              "step (any compilation done on first use). 10,000 steps: " + extrapolation, "",
-             ("| algorithm | engine | build s | first step s | ms/step | 10,000 steps s | "
+             ("| algorithm | engine | build s | first step s | ms/step (after the first; 2nd half) "
+             "| 10,000 steps s | "
              "vs target | speed-up over the default engine | baseline engines: 10,000 steps s "
              "(speed-up) | runs learning at end | load |"),
              "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -258,7 +265,8 @@ def markdown(out: dict[str, Any], args: argparse.Namespace, command: str) -> str
         note = _baseline_note(base.get("cells", []), c["algo"], c["cell_10k_s"], "cell_10k_s",
                               True)
         lines.append(f"| {c['algo']} | {c['engine']} | {c['build_s']:.2f} | "
-                     f"{c['first_step_s']:.2f} | {1e3 * c['step_s']:.1f} | "
+                     f"{c['first_step_s']:.2f} | {1e3 * c['step_s']:.1f}; "
+                     f"{1e3 * c.get('tail_step_s', c['step_s']):.1f} | "
                      f"{c['cell_10k_s']:.0f} ({c['cell_10k']}) | "
                      f"{c['cell_10k_s'] / CELL_TARGET_S:.1f}x the target, {verdict} | {ratio} | "
                      f"{note} | {c['learning_at_end']} / 100 | {c['load']:.2f} |")
@@ -269,8 +277,9 @@ def markdown(out: dict[str, Any], args: argparse.Namespace, command: str) -> str
         lines.append(f"Raw `Environment.step` with a fixed action, same process: "
                      f"{raw['steps_per_s']:.0f} steps/s ({raw['steps']} steps, load "
                      f"{raw['load']:.2f}). Env steps/s include the first step (building the "
-                     "suite environment, any compilation); steady: after it.")
-    lines += ["", ("| algorithm | engine | env steps/s | steady (after step 1) | vs target | "
+                     "suite environment, any compilation); steady: the mean over the second half "
+                     "of the steps.")
+    lines += ["", ("| algorithm | engine | env steps/s | steady (2nd half) | steady vs target | "
               "of raw stepping | baseline engines: env steps/s (speed-up) | load |"),
               "|---|---|---|---|---|---|---|---|"]
     for d in out["dmc"]:
@@ -279,7 +288,7 @@ def markdown(out: dict[str, Any], args: argparse.Namespace, command: str) -> str
                               False)
         lines.append(f"| {d['algo']} | {d['engine']} | {d['steps_per_s']:.0f} | "
                      f"{d['steady_run_steps_per_s']:.0f} | "
-                     f"{d['steps_per_s'] / DMC_TARGET:.2f}x | {vs_raw} | {note} | "
+                     f"{d['steady_run_steps_per_s'] / DMC_TARGET:.2f}x | {vs_raw} | {note} | "
                      f"{d['load']:.2f} |")
     rate = loop_rate(out)
     old_rate = loop_rate(base) if base else None
