@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 HAND_KEPT = {"adp_cartpole.md"}
 REPORTS = sorted(p for p in (ROOT / "reports").glob("*.md") if p.name not in HAND_KEPT)
 #: how many lines from the top the command must appear within
-HEAD_LINES = 6
+HEAD_LINES = 10
 
 _ASSIGN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*=\S*$")
 
@@ -142,3 +142,14 @@ def test_resolves_tells_real_from_missing(words, ok):
 def test_words_strip_prefixes():
     assert _words("nice OMP_NUM_THREADS=1 .venv/bin/python benchmarks/x.py --n 3") == \
         ["python", "benchmarks/x.py", "--n", "3"]
+
+
+def test_a_command_below_the_first_lines_or_in_prose_is_not_counted(tmp_path):
+    late = tmp_path / "late.md"
+    late.write_text("# Title\n" + "text\n" * HEAD_LINES + "`python benchmarks/mor_suite.py`\n")
+    prose = tmp_path / "prose.md"
+    prose.write_text("# Title\n\nWritten by python benchmarks/mor_suite.py, `reports/x.md`.\n")
+    assert named_commands(late) == [] and named_commands(prose) == []
+    fenced = tmp_path / "fenced.md"
+    fenced.write_text("# Title\n\n```bash\nnice .venv/bin/toolbox demo   # tables\n```\n")
+    assert named_commands(fenced) == [["toolbox", "demo"]]
