@@ -17,7 +17,8 @@ Timings on a shared 2-core machine: the load average is recorded with every figu
 ratios, not the rates. torch uses one thread.
 
 Usage: ``nice python benchmarks/adp_fast_path.py [--steps 500] [--full] [--algos ...]
-[--dmc-steps 300] [--batches 1,4,16] [--loop 4] [--seed 0] [--json]``. Writes
+[--engines default,torch] [--dmc-steps 300] [--batches 1,4,16] [--loop 4] [--seed 0]
+[--baseline PATH] [--tag TAG] [--json]``. Writes
 ``reports/adp_fast_path.md`` (the command at its top).
 """
 
@@ -180,13 +181,19 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
     algos = [a.strip() for a in args.algos.split(",") if a.strip()]
     cart = tasks.make("cartpole")
     dmc_task = tasks.make("dmc:cartpole-balance")
+    wanted = {e.strip() for e in args.engines.split(",")} if args.engines else None
+
+    def chosen(algo: str, task: Any) -> list[tuple[str, dict[str, Any]]]:
+        return [(label, options) for label, options in engines(algo, task)
+                if wanted is None or label.split(" ")[0] in wanted]
+
     jobs: list[tuple[str, Any]] = []
     for algo in algos:
-        for label, options in engines(algo, cart):
+        for label, options in chosen(algo, cart):
             jobs.append(("cell", (algo, label, options)))
     jobs.append(("raw", None))
     for algo in ("adhdp", "nshdp"):
-        for label, options in engines(algo, dmc_task):
+        for label, options in chosen(algo, dmc_task):
             jobs.append(("dmc", (algo, label, options)))
     for runs in args.batches:
         jobs.append(("batch", runs))
@@ -352,6 +359,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=500, help="batched steps of each cell")
     parser.add_argument("--full", action="store_true", help="measure the whole 10,000 steps")
     parser.add_argument("--algos", default=",".join(ALGORITHMS))
+    parser.add_argument("--engines", default=None,
+                        help="comma-separated: default and/or engine names (default: all)")
     parser.add_argument("--dmc-steps", type=int, default=300)
     parser.add_argument("--raw-steps", type=int, default=3000)
     parser.add_argument("--batches", type=_positive_list, default=[1, 4, 16])
