@@ -17,6 +17,8 @@ from matplotlib.figure import Figure
 from toolbox.nets import FNN, RNF, TSRNF, BatchedMLP, BatchedNet, MLPNet, make_net
 from toolbox.nets.plots import plot_memberships, plot_theta
 
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 KIND_OPTIONS = {
     "mlp": {"n_hidden": 4},
     "fnn": {"n_rules": 5},
