@@ -47,9 +47,11 @@ N_POLES = 60
 #: Backward-Euler substeps of the first grid interval before Crank-Nicolson (they damp the
 #: stiff modes a unit step excites, by ``(1 + h |p| / START_STEPS)^-START_STEPS``).
 START_STEPS = 8
-#: Fill-reducing ordering for every sparse LU (minimum degree on A' + A: a third less fill
-#: than COLAMD on the five-point Laplacian).
-PERMC = "MMD_AT_PLUS_A"
+#: Fill-reducing orderings of the sparse LUs: minimum degree on A' + A for symmetric
+#: matrices (a third less fill than COLAMD on the five-point Laplacian), COLAMD otherwise (on
+#: the first-order form of a second-order model minimum degree on A' + A ignores the pivoting
+#: that the zero block forces: 23x the fill, 200x the factorisation time on the 70 x 70 plate).
+PERMC_SYMMETRIC, PERMC_GENERAL = "MMD_AT_PLUS_A", "COLAMD"
 
 
 @dataclass
@@ -86,10 +88,15 @@ class SparseSystem:
     def E_times(self, X: np.ndarray) -> np.ndarray:
         return X if self.E is None else self.E @ X
 
+    @property
+    def permc(self) -> str:
+        """SuperLU's column ordering for this model's matrices (:data:`PERMC_SYMMETRIC`)."""
+        return PERMC_SYMMETRIC if self.symmetric else PERMC_GENERAL
+
     def lu(self):
         """Sparse LU of ``A`` (kept: the steady state, moments and eigensolves reuse it)."""
         if self._lu is None:
-            self._lu = spla.splu(self.A, permc_spec=PERMC)
+            self._lu = spla.splu(self.A, permc_spec=self.permc)
         return self._lu
 
     def dcgain(self) -> np.ndarray:
@@ -174,7 +181,7 @@ def dominant_poles(s: SparseSystem, k: int = N_POLES, *, sigma: float = 0.0
     if k < 1:
         raise ValueError(f"sys has {n} states: too few for the sparse eigensolver (>= 3)")
     lu = s.lu() if sigma == 0 else spla.splu(
-        sp.csc_array(s.A - sigma * (sp.eye_array(n) if s.E is None else s.E)), permc_spec=PERMC)
+        sp.csc_array(s.A - sigma * (sp.eye_array(n) if s.E is None else s.E)), permc_spec=s.permc)
     ncv = min(n, max(2 * k + 1, 20))
 
     def eig(trans: str):
@@ -376,14 +383,14 @@ def step_response_sparse(s: SparseSystem, t: np.ndarray, *, scheme: str = "cn",
     y0 = s.C @ x_ss + s.D
     y[0] = s.C @ z + y0
     if scheme == "cn":
-        lu = spla.splu(sp.csc_array(Eh - (h / 2) * s.A), permc_spec=PERMC)
+        lu = spla.splu(sp.csc_array(Eh - (h / 2) * s.A), permc_spec=s.permc)
         rhs_op = Eh + (h / 2) * s.A
 
         def step(z):
             return lu.solve(rhs_op @ z)
         if t.size > 1:
             hs = (t[1] - t[0]) / START_STEPS
-            start = spla.splu(sp.csc_array(Eh - hs * s.A), permc_spec=PERMC)
+            start = spla.splu(sp.csc_array(Eh - hs * s.A), permc_spec=s.permc)
             for _ in range(START_STEPS):
                 z = start.solve(s.E_times(z))
             y[1] = s.C @ z + y0
@@ -394,7 +401,7 @@ def step_response_sparse(s: SparseSystem, t: np.ndarray, *, scheme: str = "cn",
         for qi, ri in zip(q, r):
             if qi.imag < -1e-12:
                 continue
-            lu_i = spla.splu(sp.csc_array(h * s.A - qi * Eh, dtype=complex), permc_spec=PERMC)
+            lu_i = spla.splu(sp.csc_array(h * s.A - qi * Eh, dtype=complex), permc_spec=s.permc)
             terms.append((lu_i, ri, 2.0 if qi.imag > 1e-12 else 1.0))
 
         def step(z):
