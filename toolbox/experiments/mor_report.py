@@ -72,7 +72,14 @@ def claim_lines(cells: dict[tuple[str, int], float], orders: list[int], row: str
 
 
 def write_report(res: mor_paper1.Paper1Result, path: Path, command: str) -> str:
-    """Write ``reports/mor.md`` from the numbers of one :func:`mor_paper1.run`; return the text."""
+    """Write ``reports/mor.md`` from the numbers of one :func:`mor_paper1.run`; return the text.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> res = mor_paper1.run(tempfile.mkdtemp(), fast=True)  # doctest: +SKIP
+    >>> text = write_report(res, Path(tempfile.mkdtemp()) / "mor.md", "cmd")  # doctest: +SKIP
+    """
     seed6 = mor_paper1.SEED_BUILDING_ORDER6
     n6 = res.numbers["building_order6"]
     sweep = _cells(res.numbers["building_sweep"])
@@ -125,7 +132,13 @@ def write_report(res: mor_paper1.Paper1Result, path: Path, command: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run paper I's comparison and write ``--out`` (default ``reports/mor.md``)."""
+    """Run paper I's comparison and write ``--out`` (default ``reports/mor.md``).
+
+    Examples
+    --------
+    >>> main(["--out", "/tmp/mor.md"])  # doctest: +SKIP
+    0
+    """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0, help="seed of the GA and IRKA")
     parser.add_argument("--out", default="reports/mor.md")
