@@ -76,7 +76,7 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
     ... # doctest: +NORMALIZE_WHITESPACE
     | noise | algorithm | success % | mean trials (std) | median | runs | diverged | unfinished | engine | wall s | Si & Wang (%/trials) | GrHDP trials |
     |---|---|---|---|---|---|---|---|---|---|---|---|
-    | none | adhdp | 50 | 3.0 (0.0) | 3 | 2 | 0 | 1 | torch | 1 | 100 / 6 | 13.7 |
+    | none | adhdp | 50 | 3.0 (0.0) | 3 | 2 | 0 | 1 | default | 1 | 100 / 6 | 13.7 |
     """
     header = ("| noise | algorithm | success % | mean trials (std) | median | runs | diverged "
               "| unfinished | engine | wall s | Si & Wang (%/trials) | GrHDP trials |")
@@ -88,7 +88,7 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
                 else f"{r['mean_trials']:.1f} ({r['std_trials']:.1f})")
         median = f"{np.median(won):g}" if won else "-"
         ref = f"{pub[0]:.0f} / {pub[1]:g}" if pub else "-"
-        engine = r.get("cell", {}).get("options", {}).get("engine", "torch")
+        engine = r.get("cell", {}).get("options", {}).get("engine", "default")
         lines.append(f"| {r['noise']} | {r['algo']} | {r['success_rate']:.0f} | {mean} | "
                      f"{median} | {r['runs']} | {r['diverged']} | {r.get('unfinished', 0)} | "
                      f"{engine} | {r['wall_s']:.0f} | {ref} | {pub[2] if pub else '-'} |")
@@ -281,14 +281,15 @@ MAX_STEPS = 10_000
 
 
 def table_cells(runs: int = 100, seed: int = 0, max_steps: int | None = MAX_STEPS,
-                engine: str = "torch", plant: str = "cartpole") -> list[Any]:
+                engine: str = "default", plant: str = "cartpole") -> list[Any]:
     """The cells of the published-table reproduction: every algorithm of :data:`ALGOS` under
     every noise condition of :data:`PUBLISHED` (algorithm by algorithm, ADHDP first), on the
     analytic twin ``"cartpole"`` or the MJCF twin ``"mjcf:cartpole"``.
 
     ``engine="casadi"`` names the engine in the options of ADHDP, NSHDP and GrHDP, as their saved
-    cells do; HDP(lambda)'s saved cells (made on torch) name none, and such a cell now runs on
-    the default engine, the compiled one.
+    cells do; ``"default"`` names none (the saved cells that name none were made on torch, the
+    default until 2026-12-18; such a cell now runs on the compiled default); ``"torch"`` names
+    the eager engine (a cell of its own).
 
     Examples
     --------
@@ -300,12 +301,13 @@ def table_cells(runs: int = 100, seed: int = 0, max_steps: int | None = MAX_STEP
     from toolbox.adp.engine_casadi import ENGINES
     from toolbox.adp.sweep import Cell
 
-    if engine not in ENGINES:
-        raise ValueError(f"engine={engine!r} is not known; allowed: {', '.join(ENGINES)}")
+    if engine not in ("default", *ENGINES):
+        raise ValueError(f"engine={engine!r} is not known; allowed: default, "
+                         f"{', '.join(ENGINES)}")
 
     def options(algo: str) -> dict[str, Any]:
-        compiled = engine != "torch" and algo in ("adhdp", "nshdp", "grhdp")
-        return ALGOS[algo] | ({"engine": engine} if compiled else {})
+        named = engine == "torch" or (engine == "casadi" and algo in ("adhdp", "nshdp", "grhdp"))
+        return ALGOS[algo] | ({"engine": engine} if named else {})
 
     return [Cell(algo, plant=plant, noise=noise, runs=runs, seed=seed, options=options(algo),
                  max_steps=max_steps)
@@ -475,14 +477,15 @@ def engine_comparison(data: str | Path, runs: int = 100, seed: int = 0,
     >>> import tempfile
     >>> with tempfile.TemporaryDirectory() as d:
     ...     engine_comparison(d).splitlines()[0][:24]
-    '| noise | algorithm | to'
+    '| noise | algorithm | no'
     """
     import json
 
-    pairs = zip(table_cells(runs, seed, max_steps, "torch"),
+    pairs = zip(table_cells(runs, seed, max_steps, "default"),
                 table_cells(runs, seed, max_steps, "casadi"))
-    lines = [("| noise | algorithm | torch: success % / mean trials / diverged / unfinished / "
-              "wall s | casadi: the same | runs with the same outcome and trial count |"),
+    lines = [("| noise | algorithm | no engine named (torch when saved): success % / mean "
+              "trials / diverged / unfinished / wall s | casadi: the same | runs with the same "
+              "outcome and trial count |"),
              "|---|---|---|---|---|"]
     for t_cell, c_cell in pairs:
         paths = [Path(data) / f"{c.key()}.json" for c in (t_cell, c_cell)]
@@ -532,8 +535,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--twin", default="",
                         help="a folder of the same cells on mjcf:cartpole: the report compares "
                              "the two twins")
-    parser.add_argument("--engine", choices=("torch", "casadi"), default="torch",
-                        help="engine of adhdp, nshdp and grhdp (hdp-lambda runs on torch)")
+    parser.add_argument("--engine", choices=("default", "torch", "casadi"), default="default",
+                        help="engine named in the cells' options (default: none, i.e. the "
+                             "compiled default; the saved cells naming none were made on torch)")
     parser.add_argument("--max-steps", type=int, default=MAX_STEPS,
                         help=f"budget of batched steps per cell (default {MAX_STEPS}; 0: none)")
     parser.add_argument("--algos", default=",".join(ALGOS),
@@ -564,8 +568,9 @@ def main(argv: list[str] | None = None) -> int:
              f"{', '.join(map(str, seeds))}, engine {args.engine}; per-cell results in "
              f"`{args.data}/`; the same cells as `toolbox sweep cartpole ...`). Success: one "
              f"trial of 1000 steps within 1000 trials, {budget}; binary +/-10 N. Mean, std and "
-             "median over the successful runs. Engine: HDP(lambda) always runs on torch; wall "
-             "time per cell as measured (several cells at a time on a shared 2-core machine).")
+             "median over the successful runs. Engine 'default': the cell names none (the saved "
+             "ones were made on torch, the default until 2026-12-18; rerun, they run compiled); "
+             "wall time per cell as measured (several cells at a time on a shared 2-core machine).")
     twin = ("analytic vs MJCF twin" if args.twin
             else {"cartpole": "analytic twin", "mjcf:cartpole": "MJCF twin"}[args.plant])
     lines = [f"# Cart-pole, {twin}: the {args.runs}-run table (generated)", "", intro, ""]
@@ -584,7 +589,7 @@ def main(argv: list[str] | None = None) -> int:
                   pooled_table(rows), ""]
     else:
         lines += [markdown_table(rows), ""]
-        comparison = ("" if args.engine == "torch" else
+        comparison = ("" if args.engine != "casadi" else
                       engine_comparison(args.data, args.runs, seeds[0], args.max_steps or None))
         if len(comparison.splitlines()) > 2:
             lines += ["## The same cells on both engines", "", comparison, ""]

@@ -67,9 +67,9 @@ class BatchedNet(Protocol):
 class MLPNet:
     """:class:`~toolbox.nets.mlp.BatchedMLP` behind the :class:`BatchedNet` interface.
 
-    The forward pass is the MLP's own (plain torch operations), so :mod:`torch.autograd`
-    differentiates through it; the hand-written ``backward`` of the MLP stays available as
-    ``self.mlp.backward``.
+    The forward pass is the MLP's own, written once against :mod:`toolbox.xp`
+    (:func:`~toolbox.nets.mlp.mlp_forward`): on torch tensors :mod:`torch.autograd`
+    differentiates through it, traced by CasADi its algorithmic differentiation does.
 
     Parameters
     ----------
