@@ -307,8 +307,29 @@ def markdown(res: dict, command: str) -> str:
                    f"{tgt['bt_cpu']:.1f} s CPU (peak {tgt['bt_mib']:.0f} MiB), HC-PE ls + refine "
                    f"{tgt['hcpe_s']:.1f} s wall, {tgt['hcpe_cpu']:.1f} s CPU (peak "
                    f"{tgt['hcpe_mib']:.0f} MiB); targets 60 s and 8192 MiB. "
-                  f"Worst ratio of HC-PE ls + refine to the best baseline over all rows: "
-                   f"{max(q['ratio'] for q in res['ratios']):.3g} (<= 1: never worse).")]
+                   f"Worst ratio of HC-PE ls + refine to the best baseline over all rows: "
+                   f"{max(q['ratio'] for q in res['ratios']):.3g} against the stepped response "
+                   f"(<= 1: never worse); against the reference ROM "
+                   f"{max(q['ratio'] for q in res['ratios_ref']):.3g}.")]
+    bad = [row["name"] for row in res["rows"]
+           if row["reference"]["hinf_bound"] > 1e-3 * row["reference"]["hsv0"]]
+    lines += ["", "Reading the tables:", "",
+              "- SPA keeps a feedthrough term, so its H2 error is infinite (`inf`).",
+              ("- On the heat models (real poles, smooth patches) BT and SPA are exact to about "
+               "1e-18 at order 10 and equal the reference ROM at order 20 (the Gramians' rank is "
+               "below 20); every model's error against the stepped response is then the "
+               "stepper's own error. HC-PE fits the stepped response, stepper error included, "
+               "so it wins against it (ratio < 1) but carries that error (about 2e-14) against "
+               "the "
+               "exact reference, where BT and SPA are better."),
+              ("- HC-PE fits the step response, not the frequency response: its H2 and "
+               "H-infinity errors are larger than those of BT, SPA and IRKA on the heat models "
+               "and the plate.")]
+    if bad:
+        lines.append(f"- {', '.join(bad)}: ADI did not converge (lightly damped), so the "
+                     "reference ROM is poor (its bound in the system table) and the columns "
+                     "against it, H2 and H-infinity included, are not meaningful; the stepped "
+                     "response is the reference there.")
     return "\n".join(lines) + "\n"
 
 
@@ -338,6 +359,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--systems", nargs="*", default=None,
                     help="only these systems, in this order (names of mor_large.suite); the "
                          "others' rows are taken from --cache")
+    ap.add_argument("--from-cache", action="store_true",
+                    help="only rewrite the report from --cache (no computation)")
     ap.add_argument("--cache", default="reports/data/mor_large.json",
                     help="rows of finished systems (JSON), merged into the report")
     args = ap.parse_args(argv)
@@ -356,6 +379,14 @@ def main(argv: list[str] | None = None) -> int:
         + (f" --systems {' '.join(args.systems)}" if args.systems else "")
     cache = {} if args.fast or not os.path.exists(args.cache) else \
         {r["name"]: r for r in json.loads(Path(args.cache).read_text())["rows"]}
+    if args.from_cache:
+        rows = [cache[name] for name in names if name in cache]
+        res = _result(rows, args, load_before, complete=len(rows) == len(names))
+        command = "nice .venv/bin/python benchmarks/mor_large.py --systems " + " ".join(
+            name for name in names if name in cache)
+        with open(args.out, "w") as fh:
+            fh.write(markdown(res, command))
+        models = []
     for m in progress(models, desc="mor_large", unit="system"):
         before = os.popen("uptime").read().strip()
         row = run_system(m, args.seed, target=m.n == big)
