@@ -8,15 +8,15 @@ import sys
 
 import control
 import numpy as np
-
 from toolbox.models import lti_benchmarks
+
 from toolbox.mor.metrics import hinf_error
 from toolbox.mor.timedomain import step_mse
 
 
 def run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "toolbox", *args], capture_output=True,
-                          text=True, timeout=300)
+    return subprocess.run([sys.executable, "-m", "toolbox", *args], check=False,
+                          capture_output=True, text=True, timeout=300)
 
 
 def test_reduce_json_is_one_object_with_the_pade_dc_gain(tmp_path):

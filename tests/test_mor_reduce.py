@@ -9,9 +9,9 @@ import control
 import numpy as np
 import pytest
 import scipy.cluster.hierarchy as sch
+from toolbox.models import lti_benchmarks
 
 from toolbox import reduce_model
-from toolbox.models import lti_benchmarks
 from toolbox.mor import metrics
 from toolbox.mor import numerators as nums
 from toolbox.mor.hcpe import hcpe
