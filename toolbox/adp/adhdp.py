@@ -54,9 +54,8 @@ from toolbox.adp.common import (
     DTYPE,
     OnlineLearner,
     OnlineTraining,
+    action_critic_and_actor,
     descend,
-    make_actor,
-    make_critic,
     td_cycle,
 )
 from toolbox.xp import Namespace
@@ -99,11 +98,7 @@ class ADHDP(OnlineLearner):
     """
 
     def build(self, gen: torch.Generator) -> dict[str, Any]:
-        c, n, m = self.config, self.obs_dim, self.act_dim
-        return {"critic": make_critic(c.approximator, self.runs, n + m, c.hidden, c.shortcut,
-                                      c.init, gen, c.slope, c.bias),
-                "actor": make_actor(c.approximator, self.runs, n, m, c.hidden, c.shortcut,
-                                    c.init, gen, c.slope, c.bias)}
+        return action_critic_and_actor(self.config, self.runs, self.obs_dim, self.act_dim, gen)
 
     def critic_cycle(self, ns: Namespace, w: Any, data: Sequence[Any]) -> tuple[Any, Any]:
         """Step 1: ``e_c = alpha J(t) - [J(t-1) - r(t)]``, a semi-gradient step on ``J(t-1)``."""

@@ -366,6 +366,23 @@ def descend(ns: Namespace, w: Any, lr: Any, errors: Sequence[tuple[float, Any]],
     return w - lr * need * ns.gradient(loss, w), need
 
 
+def action_critic_and_actor(config: Any, runs: int, obs_dim: int, act_dim: int,
+                            generator: torch.Generator) -> dict[str, Any]:
+    """Si & Wang's two networks, drawn in this order: the critic ``J(x, u)``, then the actor.
+
+    Examples
+    --------
+    >>> from toolbox.adp.adhdp import ADHDPConfig
+    >>> nets = action_critic_and_actor(ADHDPConfig(), 2, 4, 1, torch.Generator())
+    >>> nets["critic"].n_in, nets["actor"].n_out
+    (5, 1)
+    """
+    c = config
+    return {"critic": make_critic(c.approximator, runs, obs_dim + act_dim, c.hidden, c.shortcut,
+                                  c.init, generator, c.slope, c.bias),
+            "actor": make_actor(c.approximator, runs, obs_dim, act_dim, c.hidden, c.shortcut,
+                                c.init, generator, c.slope, c.bias)}
+
 class OnlineLearner(Agent):
     """The template of the on-line HDP learners: networks, rates, and loops of cycle functions.
 

@@ -28,7 +28,7 @@ from typing import Any
 
 import torch
 
-from toolbox.adp.common import DTYPE, ENGINES, OnlineLearner, make_actor, make_critic
+from toolbox.adp.common import DTYPE, ENGINES, OnlineLearner, action_critic_and_actor
 from toolbox.adp.returns import lambda_returns
 from toolbox.xp import Namespace
 
@@ -91,11 +91,7 @@ class HDPLambda(OnlineLearner):
     """
 
     def build(self, gen: torch.Generator) -> dict[str, Any]:
-        c, n, m = self.config, self.obs_dim, self.act_dim
-        return {"critic": make_critic(c.approximator, self.runs, n + m, c.hidden, c.shortcut,
-                                      c.init, gen, c.slope, c.bias),
-                "actor": make_actor(c.approximator, self.runs, n, m, c.hidden, c.shortcut,
-                                    c.init, gen, c.slope, c.bias)}
+        return action_critic_and_actor(self.config, self.runs, self.obs_dim, self.act_dim, gen)
 
     def setup(self) -> None:
         w, runs = self.config.window, self.runs
