@@ -13,6 +13,7 @@ Examples
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -22,7 +23,7 @@ from typing import Any
 
 __all__ = ["Budget", "Interrupted", "NotWritten", "attempt_write", "available_memory", "budget",
            "check_memory", "check_output_file", "check_output_folder", "count", "emit_json",
-           "refuse_options", "to_builtin"]  # and DTYPE, looked up on first use (``__getattr__``)
+           "make_config", "refuse_options", "to_builtin"]  # and DTYPE, looked up on first use (``__getattr__``)
 
 
 def to_builtin(value: Any) -> Any:
@@ -88,6 +89,35 @@ def refuse_options(args: argparse.Namespace, flags: Mapping[str, str], allowed: 
             shown = ", ".join(names[:2]) + (", ..." if len(names) > 2 else "")
             raise ValueError(f"{flag} does not apply to {where}; allowed here: {shown}")
 
+
+def make_config(algorithms: Mapping[str, tuple[Any, type]], algo: str, **options: Any) -> Any:
+    """The config dataclass of ``algo`` (``algorithms[algo][1]``) with ``options``.
+
+    Every learner family's ``make_config`` is this one: an unknown ``algo`` or an option the
+    algorithm does not have is refused with a ValueError naming it and what is allowed.
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass
+    >>> @dataclass
+    ... class Config:
+    ...     lam: float = 0.0
+    >>> make_config({"x": (None, Config)}, "x", lam=0.5).lam
+    0.5
+    >>> make_config({"x": (None, Config)}, "x", gamma=0.5)
+    Traceback (most recent call last):
+    ...
+    ValueError: option gamma=0.5 does not apply to x; allowed: lam
+    """
+    if algo not in algorithms:
+        raise ValueError(f"algo={algo!r} is not known; allowed: {', '.join(algorithms)}")
+    cls = algorithms[algo][1]
+    names = sorted(f.name for f in dataclasses.fields(cls))
+    for key, value in options.items():
+        if key not in names:
+            shown = ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
+            raise ValueError(f"option {key}={value!r} does not apply to {algo}; allowed: {shown}")
+    return cls(**options)
 
 def available_memory() -> int:
     """Bytes of memory this machine can give a new allocation now (``psutil``'s ``available``).

@@ -18,9 +18,9 @@ Examples
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
+from toolbox import base
 from toolbox.adp.adhdp import ADHDP, ADHDPConfig
 from toolbox.adp.common import check_positive
 from toolbox.adp.grhdp import GrHDP, GrHDPConfig
@@ -48,17 +48,9 @@ def make_config(algo: str, **options: Any) -> Any:
     >>> make_config("adhdp", lam=0.5)
     Traceback (most recent call last):
     ...
-    TypeError: option 'lam' does not apply to adhdp; allowed: actor_cycles, actor_tol, alpha, ...
+    ValueError: option lam=0.5 does not apply to adhdp; allowed: actor_cycles, actor_tol, alpha, ...
     """
-    if algo not in ALGORITHMS:
-        raise ValueError(f"--algo {algo!r} is not known; allowed: {', '.join(ALGORITHMS)}")
-    cls = ALGORITHMS[algo][1]
-    names = sorted(f.name for f in dataclasses.fields(cls))
-    for key in options:
-        if key not in names:
-            raise TypeError(f"option {key!r} does not apply to {algo}; allowed: "
-                            f"{', '.join(names[:3])}, ...")
-    return cls(**options)
+    return base.make_config(ALGORITHMS, algo, **options)
 
 
 def make_agent(algo: str, task: Any, *, runs: int, seed: int, config: Any = None,

@@ -22,9 +22,9 @@ Examples
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
+from toolbox import base
 from toolbox.base import check_memory, tensor_bytes
 from toolbox.vgl.dhp import DHP, DHPConfig
 from toolbox.vgl.nsvgl import NSVGL, NSVGLConfig
@@ -53,15 +53,7 @@ def make_config(algo: str, **options: Any) -> Any:
     ...
     ValueError: option lam=0.5 does not apply to dhp; allowed: batch, gamma, gradient_scale, ...
     """
-    if algo not in ALGORITHMS:
-        raise ValueError(f"algo={algo!r} is not known; allowed: {', '.join(ALGORITHMS)}")
-    cls = ALGORITHMS[algo][1]
-    names = sorted(f.name for f in dataclasses.fields(cls))
-    for key, value in options.items():
-        if key not in names:
-            raise ValueError(f"option {key}={value!r} does not apply to {algo}; allowed: "
-                             f"{', '.join(names[:3])}, ...")
-    return cls(**options)
+    return base.make_config(ALGORITHMS, algo, **options)
 
 
 def make_agent(algo: str, task: Any, *, runs: int = 1, seed: int = 0, config: Any = None,
