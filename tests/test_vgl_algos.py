@@ -71,7 +71,7 @@ def test_nonlinear2_task_is_the_model():
 def test_experiments_fast_mode():
     from toolbox.experiments import vgl_robot
 
-    rows = vgl_robot.paper7_table(vgl_robot.Budget(1, 1, 1, 1, (0.001,), 1, 1, 1, 1))
+    rows = vgl_robot.paper7_table(vgl_robot.RobotBudget(1, 1, 1, 1, (0.001,), 1, 1, 1, 1))
     assert len(rows) == 8 and all(np.isfinite(r["mse_all_iter"]) for r in rows)
     assert {(r["net"], r["algo"], r["theta"]) for r in rows} == {
         (n, a, t) for n in ("rnf", "tsrnf") for a in ("vgl", "snvgl") for t in (True, False)}

@@ -19,7 +19,7 @@ seed's budget (CasADi engine), ``--exp1`` writes ``reports/vgl_exp1_full.md`` (:
 
 Examples
 --------
->>> b = budget(fast=True)
+>>> b = robot_budget(fast=True)
 >>> b.runs, b.iterations
 (2, 3)
 
@@ -51,8 +51,7 @@ from toolbox.experiments.vgl_robot.runs import (
     EXP1_ORDER,
     LEARNERS,
     PAPER7_CONFIGS,
-    Budget,
-    budget,
+    RobotBudget,
     curve,
     exp1_full,
     fit,
@@ -65,11 +64,38 @@ from toolbox.experiments.vgl_robot.runs import (
     paper7_full,
     paper7_table,
     references,
+    robot_budget,
 )
 
-__all__ = ["CURVE_EVERY", "EARLY", "EXP1_ORDER", "FULL_BUDGET_NOTE", "LEARNERS",
-           "PAPER7_CONFIGS", "ROOT", "SPEED_NOTE", "Budget", "budget", "curve",
-           "exp1_full", "figure_gradients", "figure_mse", "figure_torques", "figure_xy",
-           "fit", "iterations_to", "lambda_experiment", "long_runs", "mjcf_experiment",
-           "nonlinear_experiment", "paper7_cell", "paper7_full", "paper7_summary",
-           "paper7_table", "references", "write_exp1", "write_paper7", "write_report"]
+__all__ = [
+    "CURVE_EVERY",
+    "EARLY",
+    "EXP1_ORDER",
+    "FULL_BUDGET_NOTE",
+    "LEARNERS",
+    "PAPER7_CONFIGS",
+    "ROOT",
+    "SPEED_NOTE",
+    "RobotBudget",
+    "curve",
+    "exp1_full",
+    "figure_gradients",
+    "figure_mse",
+    "figure_torques",
+    "figure_xy",
+    "fit",
+    "iterations_to",
+    "lambda_experiment",
+    "long_runs",
+    "mjcf_experiment",
+    "nonlinear_experiment",
+    "paper7_cell",
+    "paper7_full",
+    "paper7_summary",
+    "paper7_table",
+    "references",
+    "robot_budget",
+    "write_exp1",
+    "write_paper7",
+    "write_report",
+]

@@ -30,8 +30,8 @@ def figure_mse(results: dict[str, TrainResult], ref: dict[str, dict[str, Any]] |
 
     Examples
     --------
-    >>> from toolbox.experiments.vgl_robot.runs import budget, lambda_experiment
-    >>> out = lambda_experiment(budget(fast=True))
+    >>> from toolbox.experiments.vgl_robot.runs import robot_budget, lambda_experiment
+    >>> out = lambda_experiment(robot_budget(fast=True))
     >>> len(figure_mse(out["results"], out["references"]).axes)
     1
     """
@@ -56,8 +56,8 @@ def figure_xy(paths: dict[str, dict[str, np.ndarray]]) -> Figure:
 
     Examples
     --------
-    >>> from toolbox.experiments.vgl_robot.runs import budget, lambda_experiment, long_runs
-    >>> out = lambda_experiment(budget(fast=True))
+    >>> from toolbox.experiments.vgl_robot.runs import robot_budget, lambda_experiment, long_runs
+    >>> out = lambda_experiment(robot_budget(fast=True))
     >>> len(figure_xy(long_runs(out["agents"], steps=50)).axes)
     1
     """
@@ -83,8 +83,8 @@ def figure_torques(results: dict[str, TrainResult]) -> Figure:
 
     Examples
     --------
-    >>> from toolbox.experiments.vgl_robot.runs import budget, lambda_experiment
-    >>> out = lambda_experiment(budget(fast=True))
+    >>> from toolbox.experiments.vgl_robot.runs import robot_budget, lambda_experiment
+    >>> out = lambda_experiment(robot_budget(fast=True))
     >>> len(figure_torques(out["results"]).axes)
     2
     """
@@ -108,8 +108,8 @@ def figure_gradients(results: dict[str, TrainResult]) -> Figure:
 
     Examples
     --------
-    >>> from toolbox.experiments.vgl_robot.runs import budget, lambda_experiment
-    >>> out = lambda_experiment(budget(fast=True))
+    >>> from toolbox.experiments.vgl_robot.runs import robot_budget, lambda_experiment
+    >>> out = lambda_experiment(robot_budget(fast=True))
     >>> len(figure_gradients(out["results"]).axes)
     2
     """

@@ -8,7 +8,7 @@ and :func:`references` (computed torque and LQR on the same trajectories).
 
 Examples
 --------
->>> b = budget(fast=True)
+>>> b = robot_budget(fast=True)
 >>> b.runs, b.iterations
 (2, 3)
 """
@@ -29,12 +29,12 @@ from toolbox.vgl.common import EXPAND_FROM, TrainResult, train
 
 
 @dataclass(frozen=True)
-class Budget:
+class RobotBudget:
     """How much each experiment trains (runs and iterations of 100 steps).
 
     Examples
     --------
-    >>> Budget(5, 300, 3, 100, (0.001,), 10, 30, 3, 100).table_rhos
+    >>> RobotBudget(5, 300, 3, 100, (0.001,), 10, 30, 3, 100).table_rhos
     (0.001,)
     """
 
@@ -49,19 +49,19 @@ class Budget:
     mjcf_iterations: int
 
 
-def budget(fast: bool | None = None) -> Budget:
+def robot_budget(fast: bool | None = None) -> RobotBudget:
     """The full budget, or the tiny one when ``fast`` (default: ``TOOLBOX_FAST=1``).
 
     Examples
     --------
-    >>> budget(fast=False).runs
+    >>> robot_budget(fast=False).runs
     5
     """
     if fast is None:
         fast = base.budget().fast
     if fast:
-        return Budget(2, 3, 2, 2, (0.001,), 3, 2, 2, 2)
-    return Budget(5, 400, 3, 80, (0.001, 0.1, 1.0), 10, 30, 3, 100)
+        return RobotBudget(2, 3, 2, 2, (0.001,), 3, 2, 2, 2)
+    return RobotBudget(5, 400, 3, 80, (0.001, 0.1, 1.0), 10, 30, 3, 100)
 
 
 def fit(algo: str, *, runs: int, iterations: int, plant: str = "diffdrive", rho: float = 0.001,
@@ -138,7 +138,7 @@ LEARNERS = (("DHP = VGL(0)", "dhp", {}), ("VGL(0.9)", "vgl", {"lam": 0.9}),
             ("VGL(0.9), 3 exploring starts", "vgl", {"lam": 0.9, "batch": 4, "spread": 1.1}))
 
 
-def lambda_experiment(b: Budget | None = None, rho: float = 0.001, net: str = "mlp",
+def lambda_experiment(b: RobotBudget | None = None, rho: float = 0.001, net: str = "mlp",
                       seed: int = 0) -> dict[str, Any]:
     """Experiment 1: every learner of :data:`LEARNERS` on the circle, ``b.runs`` runs each.
 
@@ -149,11 +149,11 @@ def lambda_experiment(b: Budget | None = None, rho: float = 0.001, net: str = "m
 
     Examples
     --------
-    >>> out = lambda_experiment(budget(fast=True))
+    >>> out = lambda_experiment(robot_budget(fast=True))
     >>> sorted(out["results"])[0]
     'DHP = VGL(0)'
     """
-    b = b or budget()
+    b = b or robot_budget()
     results, agents = {}, {}
     for label, algo, options in LEARNERS:
         agents[label], results[label] = fit(algo, runs=b.runs, iterations=b.iterations, rho=rho,
@@ -173,7 +173,7 @@ def long_runs(agents: dict[str, Any], rho: float = 0.001, steps: int = 700,
 
     Examples
     --------
-    >>> out = lambda_experiment(budget(fast=True))
+    >>> out = lambda_experiment(robot_budget(fast=True))
     >>> long_runs(out["agents"], steps=20)["LQR"]["pose"].shape
     (21, 3)
     """
@@ -196,7 +196,7 @@ def long_runs(agents: dict[str, Any], rho: float = 0.001, steps: int = 700,
 
 
 # --- experiment 2: paper VII's table -------------------------------------------------------------
-def paper7_table(b: Budget | None = None, seed: int = 0,
+def paper7_table(b: RobotBudget | None = None, seed: int = 0,
                  engine: str | None = None) -> list[dict[str, Any]]:
     """RNF/TSRNF x VGL(0.9)/SNVGL(0.9) x theta on/off x rho: MSE over all iterations and at the
     last one (mean over the runs), divergences, seconds (the reduced budget of the report; the
@@ -204,11 +204,11 @@ def paper7_table(b: Budget | None = None, seed: int = 0,
 
     Examples
     --------
-    >>> rows = paper7_table(budget(fast=True))
+    >>> rows = paper7_table(robot_budget(fast=True))
     >>> len(rows), sorted(rows[0])[:3]
     (8, ['algo', 'diverged', 'mse_all_iter'])
     """
-    b = b or budget()
+    b = b or robot_budget()
     rows = []
     for rho in b.table_rhos:
         for net in ("rnf", "tsrnf"):
@@ -353,7 +353,7 @@ def exp1_full(rho: float = 0.001, *, runs: int = 5, iterations: int = 12000, see
 
 
 # --- experiment 3: paper VI's nonlinear case -----------------------------------------------------
-def nonlinear_experiment(b: Budget | None = None, seed: int = 0) -> dict[str, TrainResult]:
+def nonlinear_experiment(b: RobotBudget | None = None, seed: int = 0) -> dict[str, TrainResult]:
     """NSVGL(0.99), NSVGL(0.5) and DHP on :class:`~toolbox.vgl.tasks.Nonlinear2` (the
     ``zhang2008`` system of :mod:`toolbox.models.nonlinear2`, 10 runs), trajectories of 30 steps
     from ``x0 = (0.6, 0.6)`` (open loop the MSE over 30 steps is 0.053), MLP networks with
@@ -362,10 +362,10 @@ def nonlinear_experiment(b: Budget | None = None, seed: int = 0) -> dict[str, Tr
 
     Examples
     --------
-    >>> sorted(nonlinear_experiment(budget(fast=True)))
+    >>> sorted(nonlinear_experiment(robot_budget(fast=True)))
     ['DHP', 'NSVGL(0.5)', 'NSVGL(0.99)']
     """
-    b = b or budget()
+    b = b or robot_budget()
     common = {"horizon": 30, "gamma": 0.95, "lr_critic": 0.05, "lr_actor": 0.05,
               "net_options": {"init": 0.1}}
     out = {}
@@ -378,18 +378,18 @@ def nonlinear_experiment(b: Budget | None = None, seed: int = 0) -> dict[str, Tr
 
 
 # --- experiment 4: the MJCF twin ------------------------------------------------------------------
-def mjcf_experiment(b: Budget | None = None, rho: float = 0.001,
+def mjcf_experiment(b: RobotBudget | None = None, rho: float = 0.001,
                     seed: int = 0) -> dict[str, Any]:
     """VGL(0.9) with MLP networks on the analytic twin and on the MJCF robot (model Jacobians
     from MuJoCo finite differences), same seeds; references on each.
 
     Examples
     --------
-    >>> out = mjcf_experiment(budget(fast=True))
+    >>> out = mjcf_experiment(robot_budget(fast=True))
     >>> sorted(out["results"])
     ['analytic twin', 'mjcf:diffdrive']
     """
-    b = b or budget()
+    b = b or robot_budget()
     results, ref = {}, {}
     for label, plant in (("analytic twin", "diffdrive"), ("mjcf:diffdrive", "mjcf:diffdrive")):
         results[label] = fit("vgl", runs=b.mjcf_runs, iterations=b.mjcf_iterations, plant=plant,
