@@ -107,12 +107,12 @@ class GoalCritic:
         return {"W": torch.cat([q, torch.zeros(self.runs, 1, dtype=self.dtype)], 1)}
 
     def flat(self, params: dict[str, torch.Tensor]) -> torch.Tensor:
-        """The weights as rows ``(R, 1, N)``."""
-        return params["W"][:, None, :]
+        """The weights as rows ``(R, 1, N)`` (one ``W`` row, stored as the quadratic form's)."""
+        return self.quadratic.flat(params)
 
     def unflat(self, rows: torch.Tensor) -> dict[str, torch.Tensor]:
         """:meth:`flat`'s rows back as ``{"W"}``."""
-        return {"W": rows[:, 0, :].clone()}
+        return self.quadratic.unflat(rows)
 
     def apply(self, ns: Namespace, w: Any, x: Any) -> Any:
         """``J`` ``(B, 1)`` of inputs ``(B, n_xu + 1)`` (``s`` last), the weights a row ``(1, N)``.
